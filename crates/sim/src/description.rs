@@ -1,0 +1,729 @@
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use quick_xml::events::{BytesStart, Event};
+use rapier3d_urdf::urdf_rs;
+
+use crate::UrdfError;
+
+/// The kind of a URDF joint that sacsim simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// A hinge with position limits.
+    Revolute,
+    /// A hinge without limits.
+    Continuous,
+    /// A slider along its axis, with limits.
+    Prismatic,
+    /// A rigid attachment (no degree of freedom).
+    Fixed,
+}
+
+impl JointKind {
+    /// The URDF spelling (`revolute`, `continuous`, `prismatic`, `fixed`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+            JointKind::Fixed => "fixed",
+        }
+    }
+
+    /// Whether the joint has a degree of freedom.
+    pub fn is_movable(self) -> bool {
+        self != JointKind::Fixed
+    }
+}
+
+/// A rigid transform: translation in metres, rotation as a unit quaternion `[x, y, z, w]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transform {
+    /// Translation (m).
+    pub translation: [f64; 3],
+    /// Unit quaternion `[x, y, z, w]`.
+    pub rotation: [f64; 4],
+}
+
+impl Transform {
+    /// The identity transform.
+    pub const IDENTITY: Transform = Transform {
+        translation: [0.0; 3],
+        rotation: [0.0, 0.0, 0.0, 1.0],
+    };
+
+    /// A URDF `<origin xyz rpy>`: fixed-axis roll, pitch, yaw, i.e. `Rz(yaw) Ry(pitch) Rx(roll)`.
+    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
+        let (sr, cr) = (rpy[0] / 2.0).sin_cos();
+        let (sp, cp) = (rpy[1] / 2.0).sin_cos();
+        let (sy, cy) = (rpy[2] / 2.0).sin_cos();
+        let rotation = [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ];
+        Transform {
+            translation: xyz,
+            rotation,
+        }
+    }
+
+    /// Rotates a vector by this transform's rotation.
+    pub fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
+        let [x, y, z, w] = self.rotation;
+        // v + 2 w (q x v) + 2 q x (q x v)
+        let q = [x, y, z];
+        let t = cross(q, v).map(|c| 2.0 * c);
+        let qt = cross(q, t);
+        [
+            v[0] + w * t[0] + qt[0],
+            v[1] + w * t[1] + qt[1],
+            v[2] + w * t[2] + qt[2],
+        ]
+    }
+
+    /// Maps a point from this transform's local frame to its parent frame.
+    pub fn transform_point(&self, p: [f64; 3]) -> [f64; 3] {
+        let r = self.rotate(p);
+        [
+            r[0] + self.translation[0],
+            r[1] + self.translation[1],
+            r[2] + self.translation[2],
+        ]
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The shape of a link's visual geometry, in URDF's conventions (cylinders and capsules along
+/// the local z axis).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Geometry {
+    /// A box with full side lengths (m).
+    Box {
+        /// Side lengths.
+        size: [f64; 3],
+    },
+    /// A cylinder along z.
+    Cylinder {
+        /// Radius (m).
+        radius: f64,
+        /// Full length (m).
+        length: f64,
+    },
+    /// A capsule along z: `length` between the centres of its end spheres.
+    Capsule {
+        /// Radius (m).
+        radius: f64,
+        /// Length of the cylindrical part (m).
+        length: f64,
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A mesh file, resolved relative to the URDF file's folder (`package://` stripped).
+    Mesh {
+        /// The resolved path.
+        path: PathBuf,
+        /// Per-axis scale.
+        scale: [f64; 3],
+    },
+}
+
+/// One `<visual>` of a link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Visual {
+    /// The shape.
+    pub geometry: Geometry,
+    /// Its pose in the link frame.
+    pub origin: Transform,
+    /// Its colour, if the file gives one.
+    pub rgba: Option<[f32; 4]>,
+}
+
+/// A link of a robot description.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkInfo {
+    /// The URDF name.
+    pub name: String,
+    /// Mass from `<inertial>` (kg); 0 when the link has none.
+    pub mass: f64,
+    /// Visual geometry, for rendering.
+    pub visuals: Vec<Visual>,
+}
+
+/// A joint of a robot description, with every physical parameter sacsim reads from the URDF.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointInfo {
+    /// The URDF name.
+    pub name: String,
+    /// The joint type.
+    pub kind: JointKind,
+    /// Parent link name.
+    pub parent: String,
+    /// Child link name.
+    pub child: String,
+    /// Unit axis in the joint frame.
+    pub axis: [f64; 3],
+    /// Pose of the joint frame in the parent link frame.
+    pub origin: Transform,
+    /// Lower position limit (rad or m); `-inf` when unlimited.
+    pub lower: f64,
+    /// Upper position limit; `+inf` when unlimited.
+    pub upper: f64,
+    /// Viscous damping from `<dynamics damping>` (N m s/rad); 0 unless declared.
+    pub damping: f64,
+    /// Reflected rotor inertia from the `<sacsim:armature value>` extension (kg m^2); 0 unless declared.
+    pub armature: f64,
+    /// Gear from the joint's `<transmission>` `<mechanicalReduction>`: the joint effort is
+    /// `gear * control`. 1 unless declared.
+    pub gear: f64,
+    /// Index of this joint's coordinate in `q`/`qd`; `None` for fixed joints.
+    pub dof: Option<usize>,
+}
+
+/// A validated robot description read from a URDF file.
+///
+/// What URDF itself defines is read by `urdf-rs`; transmissions and sacsim's extension elements,
+/// which `urdf-rs` drops, are read from the same text. The graph is checked to be a tree with one
+/// root before any physics object is built.
+#[derive(Debug, Clone)]
+pub struct RobotDescription {
+    /// The robot's name.
+    pub name: String,
+    /// The file it came from (or the name given to a string source).
+    pub path: PathBuf,
+    /// Links in file order.
+    pub links: Vec<LinkInfo>,
+    /// Joints in file order; movable joints number their `dof` in this order.
+    pub joints: Vec<JointInfo>,
+    /// Things the loader skipped (e.g. mesh geometry it does not read), for the user to see.
+    pub warnings: Vec<String>,
+    /// The root link's name.
+    pub root: String,
+    pub(crate) urdf: urdf_rs::Robot,
+}
+
+/// What the XML pass learns that `urdf-rs` does not keep.
+#[derive(Default)]
+struct Extras {
+    /// Joint name -> armature.
+    armature: HashMap<String, f64>,
+    /// Joint name -> gear.
+    gear: HashMap<String, f64>,
+    /// Joints that have a `<limit>` element.
+    has_limit: Vec<String>,
+}
+
+impl RobotDescription {
+    /// Reads and validates a URDF file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self, UrdfError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Self::from_str_with_base(&text, path, base)
+    }
+
+    /// Reads and validates URDF text. `source` names it in errors; meshes resolve against `base_dir`.
+    pub fn from_str_with_base(
+        text: &str,
+        source: impl AsRef<Path>,
+        base_dir: &Path,
+    ) -> Result<Self, UrdfError> {
+        let path = source.as_ref().to_path_buf();
+        let extras = scan_xml(text, &path)?;
+        let urdf = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        build(urdf, extras, path, base_dir)
+    }
+
+    /// Number of degrees of freedom (movable joints).
+    pub fn dof(&self) -> usize {
+        self.joints.iter().filter(|j| j.kind.is_movable()).count()
+    }
+
+    /// Total mass of all links (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.links.iter().map(|l| l.mass).sum()
+    }
+
+    /// The movable joints, in `q` order.
+    pub fn movable_joints(&self) -> impl Iterator<Item = &JointInfo> {
+        self.joints.iter().filter(|j| j.kind.is_movable())
+    }
+
+    /// Index of the link with this name.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+}
+
+const NON_NUMERIC_ATTRIBUTES: &[&str] = &["name", "filename", "link", "joint", "type", "version"];
+
+fn element_context(stack: &[String], here: &str) -> String {
+    let mut parts: Vec<&str> = stack.iter().map(String::as_str).skip(1).collect();
+    parts.push(here);
+    parts.join("> <")
+}
+
+fn start_description(e: &BytesStart) -> String {
+    let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+    match attribute(e, "name") {
+        Some(n) => format!("{tag} name=\"{n}\""),
+        None => tag,
+    }
+}
+
+fn attribute(e: &BytesStart, key: &str) -> Option<String> {
+    e.attributes()
+        .flatten()
+        .find(|a| a.key.as_ref() == key.as_bytes())
+        .map(|a| String::from_utf8_lossy(&a.value).into_owned())
+}
+
+fn is_non_finite_token(token: &str) -> bool {
+    token.parse::<f64>().is_ok_and(|v| !v.is_finite())
+}
+
+fn parse_number(text: &str, path: &Path, element: &str, attr: &str) -> Result<f64, UrdfError> {
+    let value: f64 = text.trim().parse().map_err(|_| UrdfError::Invalid {
+        path: path.to_path_buf(),
+        element: element.to_string(),
+        message: format!("'{attr}' is \"{text}\": expected a number"),
+    })?;
+    if !value.is_finite() {
+        return Err(UrdfError::NotFinite {
+            path: path.to_path_buf(),
+            element: element.to_string(),
+            attribute: attr.to_string(),
+            value: text.to_string(),
+        });
+    }
+    Ok(value)
+}
+
+/// One pass over the XML: well-formedness, non-finite numbers, joint types, and the elements
+/// `urdf-rs` drops (`<transmission>`, `<sacsim:armature>`, presence of `<limit>`).
+fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut stack: Vec<String> = Vec::new();
+    let mut tags: Vec<String> = Vec::new();
+    let mut extras = Extras::default();
+    let mut current_joint: Option<String> = None;
+    let mut transmission_joints: Vec<String> = Vec::new();
+    let mut transmission_gear: Option<f64> = None;
+    let mut in_reduction = false;
+    loop {
+        let event = reader.read_event().map_err(|e| UrdfError::Parse {
+            path: path.to_path_buf(),
+            message: format!("at byte {}: {e}", reader.error_position()),
+        })?;
+        match event {
+            Event::Start(ref e) | Event::Empty(ref e) => {
+                let here = start_description(e);
+                let context = element_context(&stack, &here);
+                let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                for a in e.attributes() {
+                    let a = a.map_err(|err| UrdfError::Parse {
+                        path: path.to_path_buf(),
+                        message: format!("<{context}>: {err}"),
+                    })?;
+                    let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+                    if NON_NUMERIC_ATTRIBUTES.contains(&key.as_str()) || key.starts_with("xmlns") {
+                        continue;
+                    }
+                    let value = String::from_utf8_lossy(&a.value).into_owned();
+                    if value.split_whitespace().any(is_non_finite_token) {
+                        return Err(UrdfError::NotFinite {
+                            path: path.to_path_buf(),
+                            element: context,
+                            attribute: key,
+                            value,
+                        });
+                    }
+                }
+                let depth = stack.len();
+                let in_transmission = tags.get(1).is_some_and(|s| s == "transmission");
+                match tag.as_str() {
+                    "joint" if depth == 1 => {
+                        let name = attribute(e, "name").unwrap_or_default();
+                        let kind = attribute(e, "type").unwrap_or_default();
+                        match kind.as_str() {
+                            "revolute" | "continuous" | "prismatic" | "fixed" => {}
+                            "floating" | "planar" => {
+                                return Err(UrdfError::UnsupportedJointType {
+                                    path: path.to_path_buf(),
+                                    joint: name,
+                                    kind,
+                                });
+                            }
+                            _ => {
+                                return Err(UrdfError::UnknownJointType {
+                                    path: path.to_path_buf(),
+                                    joint: name,
+                                    kind,
+                                });
+                            }
+                        }
+                        current_joint = Some(name);
+                    }
+                    "joint" if in_transmission => {
+                        if let Some(n) = attribute(e, "name") {
+                            transmission_joints.push(n);
+                        }
+                    }
+                    "limit" if depth == 2 => {
+                        if let Some(j) = &current_joint {
+                            extras.has_limit.push(j.clone());
+                        }
+                    }
+                    "sacsim:armature" => {
+                        let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: "<sacsim:armature> belongs directly inside a <joint>"
+                                    .into(),
+                            });
+                        };
+                        let text = attribute(e, "value").unwrap_or_default();
+                        let v = parse_number(&text, path, &context, "value")?;
+                        if v < 0.0 {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: format!("armature is {v}: expected a value >= 0"),
+                            });
+                        }
+                        extras.armature.insert(j, v);
+                    }
+                    "transmission" if depth == 1 => {
+                        transmission_joints.clear();
+                        transmission_gear = None;
+                    }
+                    "mechanicalReduction" if in_transmission => in_reduction = true,
+                    _ => {}
+                }
+                if matches!(event, Event::Start(_)) {
+                    stack.push(here);
+                    tags.push(tag);
+                }
+            }
+            Event::Text(t) if in_reduction => {
+                let raw = String::from_utf8_lossy(t.as_ref()).into_owned();
+                let context = element_context(&stack, "");
+                transmission_gear = Some(parse_number(
+                    &raw,
+                    path,
+                    context.trim_end_matches("> <"),
+                    "mechanicalReduction",
+                )?);
+            }
+            Event::End(e) => {
+                let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                stack.pop();
+                tags.pop();
+                match tag.as_str() {
+                    "joint" if stack.len() == 1 => current_joint = None,
+                    "mechanicalReduction" => in_reduction = false,
+                    "transmission" if stack.len() == 1 => {
+                        if let Some(g) = transmission_gear {
+                            for j in transmission_joints.drain(..) {
+                                extras.gear.insert(j, g);
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if !stack.is_empty() {
+        return Err(UrdfError::Parse {
+            path: path.to_path_buf(),
+            message: format!("unexpected end of file inside <{}>", stack.join("> <")),
+        });
+    }
+    Ok(extras)
+}
+
+fn resolve_mesh(filename: &str, base_dir: &Path) -> PathBuf {
+    let stripped = filename
+        .strip_prefix("package://")
+        .map(|rest| rest.split_once('/').map_or(rest, |(_, p)| p))
+        .or_else(|| filename.strip_prefix("file://"))
+        .unwrap_or(filename);
+    let p = Path::new(stripped);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base_dir.join(p)
+    }
+}
+
+fn build(
+    mut urdf: urdf_rs::Robot,
+    extras: Extras,
+    path: PathBuf,
+    base_dir: &Path,
+) -> Result<RobotDescription, UrdfError> {
+    let invalid = |element: String, message: String| UrdfError::Invalid {
+        path: path.clone(),
+        element,
+        message,
+    };
+    let mut warnings = Vec::new();
+    let mut link_ids: HashMap<&str, usize> = HashMap::new();
+    for (i, l) in urdf.links.iter().enumerate() {
+        if link_ids.insert(l.name.as_str(), i).is_some() {
+            return Err(invalid(
+                format!("link name=\"{}\"", l.name),
+                "a second link has this name".into(),
+            ));
+        }
+    }
+    if urdf.links.is_empty() {
+        return Err(invalid("robot".into(), "no <link> elements".into()));
+    }
+    let mut parent_joint: Vec<Option<usize>> = vec![None; urdf.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); urdf.links.len()];
+    let mut joint_names: HashMap<&str, usize> = HashMap::new();
+    for (ji, j) in urdf.joints.iter().enumerate() {
+        if joint_names.insert(j.name.as_str(), ji).is_some() {
+            return Err(invalid(
+                format!("joint name=\"{}\"", j.name),
+                "a second joint has this name".into(),
+            ));
+        }
+        let find = |role: &'static str, link: &str| {
+            link_ids
+                .get(link)
+                .copied()
+                .ok_or_else(|| UrdfError::MissingLink {
+                    path: path.clone(),
+                    joint: j.name.clone(),
+                    role,
+                    link: link.to_string(),
+                })
+        };
+        let p = find("parent", &j.parent.link)?;
+        let c = find("child", &j.child.link)?;
+        if let Some(prev) = parent_joint[c] {
+            return Err(UrdfError::NotATree {
+                path: path.clone(),
+                message: format!(
+                    "link '{}' is the child of both joint '{}' and joint '{}'",
+                    j.child.link, urdf.joints[prev].name, j.name
+                ),
+            });
+        }
+        parent_joint[c] = Some(ji);
+        children[p].push(c);
+    }
+    let roots: Vec<usize> = (0..urdf.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
+    let root = match roots.as_slice() {
+        [r] => *r,
+        [] => {
+            return Err(UrdfError::NotATree {
+                path: path.clone(),
+                message: "every link has a parent joint, so the joints form a cycle".into(),
+            });
+        }
+        many => {
+            let names: Vec<&str> = many.iter().map(|&i| urdf.links[i].name.as_str()).collect();
+            return Err(UrdfError::NotATree {
+                path: path.clone(),
+                message: format!(
+                    "links {} have no parent joint: expected exactly one root",
+                    names.join(", ")
+                ),
+            });
+        }
+    };
+    let mut reached = vec![false; urdf.links.len()];
+    let mut todo = vec![root];
+    while let Some(l) = todo.pop() {
+        reached[l] = true;
+        todo.extend(children[l].iter().copied());
+    }
+    if let Some(l) = reached.iter().position(|r| !r) {
+        return Err(UrdfError::NotATree {
+            path: path.clone(),
+            message: format!(
+                "the joints form a cycle through link '{}'",
+                urdf.links[l].name
+            ),
+        });
+    }
+
+    let mut links = Vec::with_capacity(urdf.links.len());
+    for l in &urdf.links {
+        let element = format!("link name=\"{}\"> <inertial", l.name);
+        let m = l.inertial.mass.value;
+        if m < 0.0 {
+            return Err(invalid(element, format!("mass is {m}: expected >= 0")));
+        }
+        let mut visuals = Vec::new();
+        for v in &l.visual {
+            let geometry = match &v.geometry {
+                urdf_rs::Geometry::Box { size } => Geometry::Box { size: size.0 },
+                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                    radius: *radius,
+                    length: *length,
+                },
+                urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+                    radius: *radius,
+                    length: *length,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius: *radius },
+                urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
+                    path: resolve_mesh(filename, base_dir),
+                    scale: scale.map_or([1.0; 3], |s| s.0),
+                },
+            };
+            visuals.push(Visual {
+                geometry,
+                origin: Transform::from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
+                rgba: v
+                    .material
+                    .as_ref()
+                    .and_then(|m| m.color.as_ref())
+                    .map(|c| c.rgba.0.map(|x| x as f32)),
+            });
+        }
+        let meshes = l
+            .collision
+            .iter()
+            .filter(|c| matches!(c.geometry, urdf_rs::Geometry::Mesh { .. }))
+            .count();
+        if meshes > 0 {
+            warnings.push(format!(
+                "link '{}': {meshes} mesh collision geometr{} skipped (sacsim simulates no contacts; mass comes from <inertial>)",
+                l.name,
+                if meshes == 1 { "y" } else { "ies" }
+            ));
+        }
+        links.push(LinkInfo {
+            name: l.name.clone(),
+            mass: m,
+            visuals,
+        });
+    }
+
+    let mut joints = Vec::with_capacity(urdf.joints.len());
+    let mut dof = 0;
+    for j in urdf.joints.iter_mut() {
+        let element = format!("joint name=\"{}\"", j.name);
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Revolute => JointKind::Revolute,
+            urdf_rs::JointType::Continuous => JointKind::Continuous,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            urdf_rs::JointType::Fixed => JointKind::Fixed,
+            ref other => {
+                return Err(UrdfError::UnsupportedJointType {
+                    path: path.clone(),
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                });
+            }
+        };
+        let a = j.axis.xyz.0;
+        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if kind.is_movable() && norm < 1e-9 {
+            return Err(invalid(
+                format!("{element}> <axis"),
+                "axis is zero: expected a non-zero xyz".into(),
+            ));
+        }
+        let axis = if norm > 0.0 { a.map(|x| x / norm) } else { a };
+        let has_limit = extras.has_limit.contains(&j.name);
+        let (lower, upper) = match kind {
+            JointKind::Revolute | JointKind::Prismatic if has_limit => {
+                if j.limit.lower > j.limit.upper {
+                    return Err(invalid(
+                        format!("{element}> <limit"),
+                        format!(
+                            "lower {} is above upper {}: expected lower <= upper",
+                            j.limit.lower, j.limit.upper
+                        ),
+                    ));
+                }
+                (j.limit.lower, j.limit.upper)
+            }
+            JointKind::Revolute | JointKind::Prismatic => {
+                warnings.push(format!(
+                    "joint '{}': {} joint without <limit>: simulated as unlimited",
+                    j.name,
+                    kind.as_str()
+                ));
+                (f64::NEG_INFINITY, f64::INFINITY)
+            }
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        if kind == JointKind::Revolute && !has_limit {
+            // rapier-urdf would turn a missing limit into [0, 0]; an unlimited hinge is continuous.
+            j.joint_type = urdf_rs::JointType::Continuous;
+        }
+        let damping = j.dynamics.as_ref().map_or(0.0, |d| d.damping);
+        if damping < 0.0 {
+            return Err(invalid(
+                format!("{element}> <dynamics"),
+                format!("damping is {damping}: expected >= 0"),
+            ));
+        }
+        let gear = extras.gear.get(&j.name).copied().unwrap_or(1.0);
+        let this_dof = kind.is_movable().then(|| {
+            dof += 1;
+            dof - 1
+        });
+        joints.push(JointInfo {
+            name: j.name.clone(),
+            kind,
+            parent: j.parent.link.clone(),
+            child: j.child.link.clone(),
+            axis,
+            origin: Transform::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
+            lower,
+            upper,
+            damping,
+            armature: extras.armature.get(&j.name).copied().unwrap_or(0.0),
+            gear,
+            dof: this_dof,
+        });
+    }
+    for name in extras.gear.keys().chain(extras.armature.keys()) {
+        if !joints.iter().any(|j| &j.name == name) {
+            return Err(invalid(
+                format!("transmission or extension for joint \"{name}\""),
+                "no joint of that name".into(),
+            ));
+        }
+    }
+    Ok(RobotDescription {
+        name: urdf.name.clone(),
+        path,
+        root: urdf.links[root].name.clone(),
+        links,
+        joints,
+        warnings,
+        urdf,
+    })
+}

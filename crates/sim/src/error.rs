@@ -1,0 +1,136 @@
+use std::path::PathBuf;
+
+/// Why a URDF file could not be turned into a [`crate::RobotDescription`].
+///
+/// Every variant names the file (or the name given to a string source) and, where there is
+/// one, the element at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum UrdfError {
+    /// The file could not be read.
+    #[error("{path}: cannot read the URDF file: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The text is not well-formed XML or not a URDF document.
+    #[error("{path}: malformed URDF: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said.
+        message: String,
+    },
+    /// A joint's `type` attribute is not one that URDF defines.
+    #[error(
+        "{path}: joint '{joint}' has unknown type '{kind}' (expected revolute, continuous, prismatic, fixed, floating or planar)"
+    )]
+    UnknownJointType {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// The type it gave.
+        kind: String,
+    },
+    /// A joint type that URDF defines but that sacsim does not simulate.
+    #[error(
+        "{path}: joint '{joint}' has type '{kind}', which sacsim does not simulate (revolute, continuous, prismatic and fixed are supported)"
+    )]
+    UnsupportedJointType {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// The type it gave.
+        kind: String,
+    },
+    /// A numeric attribute holds NaN or an infinity.
+    #[error("{path}: <{element}> attribute '{attribute}' is \"{value}\": expected finite numbers")]
+    NotFinite {
+        /// The file.
+        path: PathBuf,
+        /// The element, with the enclosing link or joint, e.g. `joint name="elbow"> <origin`.
+        element: String,
+        /// The attribute.
+        attribute: String,
+        /// Its text.
+        value: String,
+    },
+    /// A joint names a parent or child link that the file does not define.
+    #[error("{path}: joint '{joint}' names {role} link '{link}', which is not defined")]
+    MissingLink {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// `parent` or `child`.
+        role: &'static str,
+        /// The missing link.
+        link: String,
+    },
+    /// The joints do not form a tree.
+    #[error("{path}: the kinematic graph is not a tree: {message}")]
+    NotATree {
+        /// The file.
+        path: PathBuf,
+        /// Which link or joint breaks it (a cycle, a second parent, a second root).
+        message: String,
+    },
+    /// A value is out of its allowed range or an element is malformed.
+    #[error("{path}: {element}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The element at fault.
+        element: String,
+        /// What was expected.
+        message: String,
+    },
+}
+
+/// A bad argument to a [`crate::Simulation`] call.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A slice had the wrong length.
+    #[error("{what}: expected {expected} values (one per degree of freedom), got {got}")]
+    WrongLength {
+        /// Which argument.
+        what: &'static str,
+        /// The number of degrees of freedom.
+        expected: usize,
+        /// What was passed.
+        got: usize,
+    },
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is {value}: expected a finite number")]
+    NotFinite {
+        /// Which argument.
+        what: &'static str,
+        /// Index of the bad value.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// No link or joint of that name.
+    #[error("robot '{robot}' has no {kind} named '{name}'")]
+    UnknownName {
+        /// The robot.
+        robot: String,
+        /// `link` or `joint`.
+        kind: &'static str,
+        /// The name asked for.
+        name: String,
+    },
+    /// Simulation parameters out of range.
+    #[error("simulation parameter {field} is {value}: expected {expected}")]
+    BadParameter {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        expected: &'static str,
+    },
+}

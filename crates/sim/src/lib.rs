@@ -1,0 +1,39 @@
+//! Articulated robots from URDF on rapier multibodies.
+//!
+//! `sacsim-sim` loads a URDF file into a [`RobotDescription`] (validated: one tree, finite
+//! numbers, known joint types, every physical parameter read from the file) and simulates it as a
+//! single rapier multibody in reduced coordinates with a fixed base ([`Simulation`]). It knows
+//! nothing of reinforcement learning.
+//!
+//! Units and frames are decided here once: SI units (m, kg, s, N, N m), radians, Z-up as URDF is
+//! authored, gravity along -z. Joint coordinates `q`/`qd` follow the file's order of its movable
+//! joints.
+//!
+//! Physical parameters come from the URDF only:
+//! - damping: the standard `<dynamics damping>` (0 when absent; rapier's own default of 0.1 per
+//!   DoF is overridden);
+//! - limits: the standard `<limit lower upper>`;
+//! - gear: a `<transmission>`'s `<mechanicalReduction>` (1 when absent): joint effort =
+//!   `gear * control`;
+//! - armature (reflected rotor inertia, added to the joint-space mass matrix): the extension
+//!   element `<sacsim:armature value="..."/>` directly inside a `<joint>` (0 when absent;
+//!   declare `xmlns:sacsim="urn:sacsim"` on `<robot>`).
+//!
+//! The design choice that matters most: torques are applied for exactly the step they are
+//! given to (rapier's user forces persist, so they are cleared before every step), and episodes
+//! are reset by setting joint state on a world that is built once and warmed up by one step,
+//! so that every step of every episode is computed the same way.
+//!
+//! sacsim simulates no contacts: collision geometry is not turned into colliders, and mesh
+//! geometry is kept only as a path for rendering (with a warning).
+#![warn(missing_docs)]
+
+mod description;
+mod error;
+mod simulation;
+
+pub use description::{
+    Geometry, JointInfo, JointKind, LinkInfo, RobotDescription, Transform, Visual,
+};
+pub use error::{SimError, UrdfError};
+pub use simulation::{SimParameters, Simulation};

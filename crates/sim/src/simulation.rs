@@ -1,0 +1,433 @@
+use std::path::Path;
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use crate::{JointKind, RobotDescription, SimError, Transform, UrdfError};
+
+/// Timestep, substeps and gravity of a [`Simulation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimParameters {
+    /// Physics timestep in seconds. Default 0.01.
+    pub dt: f64,
+    /// Solver substeps per timestep (rapier's `num_solver_iterations`); the multibody is integrated
+    /// once per substep, so the integration error halves with each doubling. Default 4.
+    pub substeps: usize,
+    /// Gravity in m/s^2, Z-up. Default `[0, 0, -9.81]`.
+    pub gravity: [f64; 3],
+}
+
+impl Default for SimParameters {
+    fn default() -> Self {
+        SimParameters {
+            dt: 0.01,
+            substeps: 4,
+            gravity: [0.0, 0.0, -9.81],
+        }
+    }
+}
+
+/// Where a movable joint lives inside the rapier multibody.
+#[derive(Debug, Clone, Copy)]
+struct DofSlot {
+    /// Multibody link index of the joint's child.
+    link: usize,
+    /// Index into the multibody's generalized coordinates.
+    assembly: usize,
+    /// Index into `coords()`: 3 for a hinge (angular x), 0 for a slider (linear x).
+    coord: usize,
+    gear: Real,
+    prismatic: bool,
+    child: RigidBodyHandle,
+    parent: RigidBodyHandle,
+}
+
+/// A robot from a URDF file, simulated as one rapier multibody with a fixed base.
+///
+/// Joint torques are applied for exactly the step they are given to; state can be set directly.
+///
+/// ```
+/// use sacsim_sim::{Simulation, SimParameters};
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/urdf/pendulum.urdf");
+/// let mut sim = Simulation::from_file(path, SimParameters::default()).unwrap();
+/// sim.set_state(&[0.1], &[0.0]).unwrap();
+/// sim.step(&[0.0]).unwrap();
+/// assert!(sim.q()[0] < 0.1); // gravity pulls it back towards hanging straight down
+/// ```
+pub struct Simulation {
+    description: RobotDescription,
+    params: SimParameters,
+    world: PhysicsWorld,
+    multibody: Option<MultibodyJointHandle>,
+    slots: Vec<DofSlot>,
+    link_bodies: Vec<RigidBodyHandle>,
+    displacement: Vec<Real>,
+    time: f64,
+}
+
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulation")
+            .field("robot", &self.description.name)
+            .field("params", &self.params)
+            .field("time", &self.time)
+            .finish()
+    }
+}
+
+impl Simulation {
+    /// Loads a URDF file and builds its simulation.
+    pub fn from_file(path: impl AsRef<Path>, params: SimParameters) -> Result<Self, UrdfError> {
+        let description = RobotDescription::from_file(path)?;
+        Self::new(description, params)
+    }
+
+    /// Builds the simulation of a validated description.
+    ///
+    /// The world takes one warm-up step (rapier's first step scales torques) and is then put back
+    /// to `q = 0`, `qd = 0`, `time = 0`.
+    pub fn new(description: RobotDescription, params: SimParameters) -> Result<Self, UrdfError> {
+        let bad = |field: &'static str, value: f64, expected: &'static str| UrdfError::Invalid {
+            path: description.path.clone(),
+            element: "simulation parameters".into(),
+            message: SimError::BadParameter {
+                field,
+                value,
+                expected,
+            }
+            .to_string(),
+        };
+        if !(params.dt.is_finite() && params.dt > 0.0) {
+            return Err(bad("dt", params.dt, "a positive number of seconds"));
+        }
+        if params.substeps == 0 {
+            return Err(bad("substeps", 0.0, "at least 1"));
+        }
+        let options = UrdfLoaderOptions {
+            create_colliders_from_collision_shapes: false,
+            create_colliders_from_visual_shapes: false,
+            apply_imported_mass_props: true,
+            make_roots_fixed: true,
+            squeeze_empty_fixed_links: false,
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            ..UrdfLoaderOptions::default()
+        };
+        let base = description
+            .path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        let robot = UrdfRobot::from_robot(&description.urdf, options, &base);
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(
+            params.gravity[0] as Real,
+            params.gravity[1] as Real,
+            params.gravity[2] as Real,
+        );
+        world.integration_parameters.dt = params.dt as Real;
+        world.integration_parameters.num_solver_iterations = params.substeps;
+        let handles = robot.insert_using_multibody_joints(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        for &h in &link_bodies {
+            if let Some(rb) = world.bodies.get_mut(h) {
+                rb.recompute_mass_properties_from_colliders(&world.colliders);
+            }
+        }
+        let multibody = handles.joints.iter().find_map(|j| j.joint);
+        let mut slots = Vec::new();
+        if let Some(mb_handle) = multibody {
+            let (mb, _) = world
+                .multibody_joints
+                .get_mut(mb_handle)
+                .expect("handle just inserted");
+            mb.forward_kinematics(&world.bodies, true);
+            mb.update_rigid_bodies(&mut world.bodies, true);
+            for (ji, joint) in description.joints.iter().enumerate() {
+                if !joint.kind.is_movable() {
+                    continue;
+                }
+                let h = &handles.joints[ji];
+                let link_id = world
+                    .multibody_joints
+                    .rigid_body_link(h.link2)
+                    .expect("every joint child is a multibody link")
+                    .id;
+                let (mb, _) = world.multibody_joints.get(mb_handle).expect("inserted");
+                let link = mb.link(link_id).expect("link of this multibody");
+                slots.push(DofSlot {
+                    link: link_id,
+                    assembly: link.assembly_id(),
+                    coord: if joint.kind == JointKind::Prismatic {
+                        0
+                    } else {
+                        3
+                    },
+                    gear: joint.gear as Real,
+                    prismatic: joint.kind == JointKind::Prismatic,
+                    child: h.link2,
+                    parent: h.link1,
+                });
+            }
+            let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
+            let ndofs = mb.ndofs();
+            debug_assert_eq!(ndofs, slots.len());
+            // The URDF is the only source of damping: rapier's default of 0.1 per DoF is replaced.
+            mb.damping_mut().fill(0.0);
+            mb.armature_mut().fill(0.0);
+            mb.frictions_mut().fill(0.0);
+            for (slot, joint) in slots.iter().zip(description.movable_joints()) {
+                mb.damping_mut()[slot.assembly] = joint.damping as Real;
+                mb.armature_mut()[slot.assembly] = joint.armature as Real;
+            }
+        }
+        let dof = slots.len();
+        let mut sim = Simulation {
+            description,
+            params,
+            world,
+            multibody,
+            slots,
+            link_bodies,
+            displacement: vec![0.0; dof],
+            time: 0.0,
+        };
+        let zeros = vec![0.0; dof];
+        sim.step(&zeros).expect("zero controls are valid");
+        sim.set_state(&zeros, &zeros).expect("zero state is valid");
+        sim.time = 0.0;
+        Ok(sim)
+    }
+
+    /// The robot description this simulation was built from.
+    pub fn description(&self) -> &RobotDescription {
+        &self.description
+    }
+
+    /// The timestep, substeps and gravity.
+    pub fn params(&self) -> SimParameters {
+        self.params
+    }
+
+    /// Number of degrees of freedom.
+    pub fn dof(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Simulated time since construction or the last [`Self::set_time`] (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Sets the simulated time (used by resets).
+    pub fn set_time(&mut self, t: f64) {
+        self.time = t;
+    }
+
+    fn multibody(&self) -> Option<&Multibody> {
+        self.multibody
+            .and_then(|h| self.world.multibody_joints.get(h))
+            .map(|(mb, _)| mb)
+    }
+
+    /// Joint positions in the order of the file's movable joints (rad or m).
+    pub fn q(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.dof()];
+        self.q_into(&mut out);
+        out
+    }
+
+    /// Writes joint positions into `out` (length [`Self::dof`]).
+    pub fn q_into(&self, out: &mut [f64]) {
+        if let Some(mb) = self.multibody() {
+            for (o, s) in out.iter_mut().zip(&self.slots) {
+                *o = mb
+                    .link(s.link)
+                    .map_or(0.0, |l| l.joint.coords()[s.coord] as f64);
+            }
+        }
+    }
+
+    /// Joint velocities (rad/s or m/s).
+    pub fn qd(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.dof()];
+        self.qd_into(&mut out);
+        out
+    }
+
+    /// Writes joint velocities into `out` (length [`Self::dof`]).
+    pub fn qd_into(&self, out: &mut [f64]) {
+        if let Some(mb) = self.multibody() {
+            let v = mb.generalized_velocity();
+            for (o, s) in out.iter_mut().zip(&self.slots) {
+                *o = v[s.assembly] as f64;
+            }
+        }
+    }
+
+    fn check(&self, what: &'static str, values: &[f64]) -> Result<(), SimError> {
+        if values.len() != self.dof() {
+            return Err(SimError::WrongLength {
+                what,
+                expected: self.dof(),
+                got: values.len(),
+            });
+        }
+        if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(SimError::NotFinite { what, index, value });
+        }
+        Ok(())
+    }
+
+    /// Sets joint positions and velocities directly and updates every link pose.
+    pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
+        self.check("q", q)?;
+        self.check("qd", qd)?;
+        let Some(h) = self.multibody else {
+            return Ok(());
+        };
+        let current = self.q();
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        self.displacement.iter_mut().for_each(|d| *d = 0.0);
+        for (i, s) in self.slots.iter().enumerate() {
+            self.displacement[s.assembly] = (q[i] - current[i]) as Real;
+        }
+        mb.apply_displacements(&self.displacement);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for (i, s) in self.slots.iter().enumerate() {
+                v[s.assembly] = qd[i] as Real;
+            }
+        }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        Ok(())
+    }
+
+    /// Advances one timestep with joint controls `controls` (one per DoF): the generalized force
+    /// on joint i is `gear_i * controls[i]` during this step only.
+    pub fn step(&mut self, controls: &[f64]) -> Result<(), SimError> {
+        self.check("controls", controls)?;
+        for &h in &self.link_bodies {
+            if let Some(rb) = self.world.bodies.get_mut(h) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        if let Some(h) = self.multibody {
+            let (mb, _) = self
+                .world
+                .multibody_joints
+                .get(h)
+                .expect("multibody exists");
+            for (s, &u) in self.slots.iter().zip(controls) {
+                if u == 0.0 {
+                    continue;
+                }
+                let effort = s.gear * u as Real;
+                let Some(link) = mb.link(s.link) else {
+                    continue;
+                };
+                // The joint frame in world: the parent side of the joint, as placed by the solver.
+                let parent_pose = self.world.bodies[s.parent].position();
+                let frame = parent_pose * link.joint.data.local_frame1;
+                let axis = frame.rotation * Vector::X;
+                if s.prismatic {
+                    // Equal and opposite forces at the same point: no moment on upstream joints.
+                    let point = frame.translation;
+                    self.world.bodies[s.child].add_force_at_point(axis * effort, point, false);
+                    self.world.bodies[s.parent].add_force_at_point(-axis * effort, point, false);
+                } else {
+                    self.world.bodies[s.child].add_torque(axis * effort, false);
+                    self.world.bodies[s.parent].add_torque(-axis * effort, false);
+                }
+            }
+        }
+        self.world.step();
+        self.time += self.params.dt;
+        Ok(())
+    }
+
+    /// World pose of link `index` (file order).
+    pub fn link_pose(&self, index: usize) -> Transform {
+        let p = self.world.bodies[self.link_bodies[index]].position();
+        Transform {
+            translation: [
+                p.translation.x as f64,
+                p.translation.y as f64,
+                p.translation.z as f64,
+            ],
+            rotation: [
+                p.rotation.x as f64,
+                p.rotation.y as f64,
+                p.rotation.z as f64,
+                p.rotation.w as f64,
+            ],
+        }
+    }
+
+    /// World pose of the link named `name`.
+    pub fn link_pose_by_name(&self, name: &str) -> Result<Transform, SimError> {
+        let i = self
+            .description
+            .link_index(name)
+            .ok_or_else(|| SimError::UnknownName {
+                robot: self.description.name.clone(),
+                kind: "link",
+                name: name.to_string(),
+            })?;
+        Ok(self.link_pose(i))
+    }
+
+    /// World position of a point given in the frame of link `index`.
+    pub fn point_in_world(&self, index: usize, local: [f64; 3]) -> [f64; 3] {
+        self.link_pose(index).transform_point(local)
+    }
+
+    /// Mechanical energy (J): kinetic energy of every link and every joint's armature, plus the
+    /// gravitational potential energy of every link.
+    pub fn mechanical_energy(&self) -> f64 {
+        let Some(mb) = self.multibody() else {
+            return 0.0;
+        };
+        let qd = mb.generalized_velocity();
+        let g = self.params.gravity;
+        let mut energy = 0.0;
+        for link in mb.links() {
+            let rb = &self.world.bodies[link.rigid_body_handle()];
+            let mprops = &rb.mass_properties().local_mprops;
+            let mass = mprops.mass() as f64;
+            if mass == 0.0 {
+                continue;
+            }
+            let jac = mb.body_jacobian(link.link_id());
+            let vel = jac * &qd;
+            let v = [vel[0] as f64, vel[1] as f64, vel[2] as f64];
+            let w = Vector::new(vel[3], vel[4], vel[5]);
+            let frame = rb.position().rotation * mprops.principal_inertia_local_frame;
+            let w_local = frame.inverse() * w;
+            let inertia = mprops.principal_inertia();
+            let rot = 0.5
+                * ((inertia.x * w_local.x * w_local.x
+                    + inertia.y * w_local.y * w_local.y
+                    + inertia.z * w_local.z * w_local.z) as f64);
+            let trans = 0.5 * mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            let com = rb.center_of_mass();
+            let pot = -mass * (g[0] * com.x as f64 + g[1] * com.y as f64 + g[2] * com.z as f64);
+            energy += rot + trans + pot;
+        }
+        let armature = mb.armature();
+        for i in 0..qd.len() {
+            energy += 0.5 * (armature[i] * qd[i] * qd[i]) as f64;
+        }
+        energy
+    }
+}
