@@ -1,0 +1,198 @@
+use crate::BoxSpace;
+
+/// What an environment call rejected. The environment is left exactly as it was.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    /// The action has the wrong number of values.
+    #[error("action has {got} values: expected {expected}")]
+    ActionLength {
+        /// Expected dimension.
+        expected: usize,
+        /// Given dimension.
+        got: usize,
+    },
+    /// The action holds NaN or an infinity.
+    #[error("action[{index}] is {value}: expected a finite number")]
+    ActionNotFinite {
+        /// Index of the bad value.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A state given to `set_state` has the wrong shape or values.
+    #[error("state: {0}")]
+    BadState(String),
+    /// No environment of that name.
+    #[error("unknown environment '{0}': expected one of pendulum, reacher")]
+    UnknownEnv(String),
+    /// Bad environment options.
+    #[error("{0}")]
+    BadOption(String),
+}
+
+/// What one step reports besides the observation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// The reward of this step (the sum of the reward terms).
+    pub reward: f64,
+    /// The episode ended in a terminal state: do not bootstrap past it.
+    pub terminated: bool,
+    /// The episode was cut off (time limit): bootstrap from the final observation.
+    pub truncated: bool,
+}
+
+/// One step's full outcome, for callers that prefer owned values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition {
+    /// Observation after the step.
+    pub obs: Vec<f64>,
+    /// Reward, terminated, truncated.
+    pub info: StepInfo,
+    /// The named reward terms, in [`Env::reward_terms`] order.
+    pub terms: Vec<f64>,
+}
+
+/// A reinforcement-learning environment with Gymnasium's semantics: seeded `reset`, and `step`
+/// returning observation, reward, `terminated` and `truncated` (never a `done`).
+///
+/// The required methods write into caller-owned buffers so that vectorised stepping allocates
+/// nothing; [`Env::reset`] and [`Env::step`] are the owned-value conveniences.
+pub trait Env: Send {
+    /// Bounds of the observation.
+    fn observation_space(&self) -> &BoxSpace;
+    /// Bounds of the action.
+    fn action_space(&self) -> &BoxSpace;
+    /// Names of the reward terms that `step` reports (their sum is the reward).
+    fn reward_terms(&self) -> &'static [&'static str];
+    /// Starts an episode. `Some(seed)` reseeds the environment's generator; `None` continues its
+    /// stream. Writes the first observation.
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]);
+    /// Applies `action` for one step, writing the observation and reward terms. A rejected
+    /// action leaves the environment unchanged.
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut [f64],
+        terms: &mut [f64],
+    ) -> Result<StepInfo, EnvError>;
+
+    /// Starts an episode and returns its first observation.
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f64> {
+        let mut obs = vec![0.0; self.observation_space().dim()];
+        self.reset_into(seed, &mut obs);
+        obs
+    }
+
+    /// Steps and returns the owned outcome.
+    fn step(&mut self, action: &[f64]) -> Result<Transition, EnvError> {
+        let mut obs = vec![0.0; self.observation_space().dim()];
+        let mut terms = vec![0.0; self.reward_terms().len()];
+        let info = self.step_into(action, &mut obs, &mut terms)?;
+        Ok(Transition { obs, info, terms })
+    }
+}
+
+impl<E: Env + ?Sized> Env for Box<E> {
+    fn observation_space(&self) -> &BoxSpace {
+        (**self).observation_space()
+    }
+    fn action_space(&self) -> &BoxSpace {
+        (**self).action_space()
+    }
+    fn reward_terms(&self) -> &'static [&'static str] {
+        (**self).reward_terms()
+    }
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        (**self).reset_into(seed, obs)
+    }
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut [f64],
+        terms: &mut [f64],
+    ) -> Result<StepInfo, EnvError> {
+        (**self).step_into(action, obs, terms)
+    }
+}
+
+/// Checks an action's length and values against an action space.
+pub fn validate_action(space: &BoxSpace, action: &[f64]) -> Result<(), EnvError> {
+    if action.len() != space.dim() {
+        return Err(EnvError::ActionLength {
+            expected: space.dim(),
+            got: action.len(),
+        });
+    }
+    if let Some((index, &value)) = action.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(EnvError::ActionNotFinite { index, value });
+    }
+    Ok(())
+}
+
+/// Truncates episodes after `max_episode_steps` steps, as Gymnasium's `TimeLimit` wrapper.
+#[derive(Debug, Clone)]
+pub struct TimeLimit<E> {
+    env: E,
+    max_episode_steps: usize,
+    elapsed: usize,
+}
+
+impl<E: Env> TimeLimit<E> {
+    /// Wraps `env`.
+    pub fn new(env: E, max_episode_steps: usize) -> Self {
+        TimeLimit {
+            env,
+            max_episode_steps,
+            elapsed: 0,
+        }
+    }
+
+    /// The wrapped environment.
+    pub fn inner(&self) -> &E {
+        &self.env
+    }
+
+    /// The wrapped environment, mutably.
+    pub fn inner_mut(&mut self) -> &mut E {
+        &mut self.env
+    }
+
+    /// Steps taken in the current episode.
+    pub fn elapsed_steps(&self) -> usize {
+        self.elapsed
+    }
+
+    /// The limit.
+    pub fn max_episode_steps(&self) -> usize {
+        self.max_episode_steps
+    }
+}
+
+impl<E: Env> Env for TimeLimit<E> {
+    fn observation_space(&self) -> &BoxSpace {
+        self.env.observation_space()
+    }
+    fn action_space(&self) -> &BoxSpace {
+        self.env.action_space()
+    }
+    fn reward_terms(&self) -> &'static [&'static str] {
+        self.env.reward_terms()
+    }
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        self.elapsed = 0;
+        self.env.reset_into(seed, obs);
+    }
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut [f64],
+        terms: &mut [f64],
+    ) -> Result<StepInfo, EnvError> {
+        let mut info = self.env.step_into(action, obs, terms)?;
+        self.elapsed += 1;
+        if self.elapsed >= self.max_episode_steps {
+            info.truncated = true;
+        }
+        Ok(info)
+    }
+}

@@ -1,0 +1,162 @@
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+
+type Job = &'static (dyn Fn(usize) + Sync);
+
+struct Shared {
+    job: Mutex<Option<Job>>,
+    generation: AtomicUsize,
+    tasks: AtomicUsize,
+    next: AtomicUsize,
+    done: AtomicUsize,
+    /// Workers inside `work`; counted under the `job` lock.
+    active: AtomicUsize,
+    shutdown: AtomicBool,
+    sleepers: Mutex<usize>,
+    wake: Condvar,
+}
+
+/// A fixed set of worker threads that run `f(0..tasks)` and return when all are done.
+///
+/// Workers spin briefly between jobs (a vectorised step of cheap envs takes microseconds, far
+/// less than a thread wake-up), then sleep. Which thread runs which task varies; callers make
+/// each task's result depend on its index only, so results are the same for every thread count.
+pub struct WorkerPool {
+    threads: usize,
+    shared: Arc<Shared>,
+    handles: Vec<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for WorkerPool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WorkerPool")
+            .field("threads", &self.threads)
+            .finish()
+    }
+}
+
+const SPIN_ROUNDS: usize = 1 << 16;
+
+fn work(shared: &Shared, job: Job) {
+    let tasks = shared.tasks.load(Ordering::Acquire);
+    loop {
+        let i = shared.next.fetch_add(1, Ordering::AcqRel);
+        if i >= tasks {
+            break;
+        }
+        job(i);
+        shared.done.fetch_add(1, Ordering::AcqRel);
+    }
+}
+
+impl WorkerPool {
+    /// A pool of `threads` threads in all, the caller's included (so `threads - 1` are spawned).
+    pub fn new(threads: usize) -> Self {
+        let threads = threads.max(1);
+        let shared = Arc::new(Shared {
+            job: Mutex::new(None),
+            generation: AtomicUsize::new(0),
+            tasks: AtomicUsize::new(0),
+            next: AtomicUsize::new(0),
+            done: AtomicUsize::new(0),
+            active: AtomicUsize::new(0),
+            shutdown: AtomicBool::new(false),
+            sleepers: Mutex::new(0),
+            wake: Condvar::new(),
+        });
+        let handles = (1..threads)
+            .map(|_| {
+                let shared = Arc::clone(&shared);
+                std::thread::spawn(move || {
+                    let mut seen = 0;
+                    loop {
+                        let mut spins = 0;
+                        while shared.generation.load(Ordering::Acquire) == seen {
+                            if shared.shutdown.load(Ordering::Acquire) {
+                                return;
+                            }
+                            if spins < SPIN_ROUNDS {
+                                spins += 1;
+                                std::hint::spin_loop();
+                            } else {
+                                let mut sleepers = shared.sleepers.lock().expect("pool lock");
+                                *sleepers += 1;
+                                while shared.generation.load(Ordering::Acquire) == seen
+                                    && !shared.shutdown.load(Ordering::Acquire)
+                                {
+                                    sleepers = shared.wake.wait(sleepers).expect("pool lock");
+                                }
+                                *sleepers -= 1;
+                            }
+                        }
+                        seen = shared.generation.load(Ordering::Acquire);
+                        let job = {
+                            let guard = shared.job.lock().expect("pool lock");
+                            if guard.is_some() {
+                                shared.active.fetch_add(1, Ordering::AcqRel);
+                            }
+                            *guard
+                        };
+                        if let Some(job) = job {
+                            work(&shared, job);
+                            shared.active.fetch_sub(1, Ordering::AcqRel);
+                        }
+                    }
+                })
+            })
+            .collect();
+        WorkerPool {
+            threads,
+            shared,
+            handles,
+        }
+    }
+
+    /// Number of threads, the caller's included.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Runs `f(i)` for every `i` in `0..tasks` across the pool and waits for all of them.
+    pub fn run(&self, tasks: usize, f: &(dyn Fn(usize) + Sync)) {
+        if self.threads == 1 || tasks <= 1 {
+            (0..tasks).for_each(f);
+            return;
+        }
+        // SAFETY: workers take the reference only while it is published under the `job` lock and
+        // are counted in `active` while they use it; it is withdrawn and `active` drained to zero
+        // before this function returns, so no worker uses it after `f`'s borrow ends.
+        let job: Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(f) };
+        // No worker is inside `work` here (the previous run drained `active`).
+        self.shared.tasks.store(tasks, Ordering::Release);
+        self.shared.next.store(0, Ordering::Release);
+        self.shared.done.store(0, Ordering::Release);
+        *self.shared.job.lock().expect("pool lock") = Some(job);
+        self.shared.generation.fetch_add(1, Ordering::AcqRel);
+        if *self.shared.sleepers.lock().expect("pool lock") > 0 {
+            self.shared.wake.notify_all();
+        }
+        work(&self.shared, job);
+        while self.shared.done.load(Ordering::Acquire) < tasks {
+            std::hint::spin_loop();
+        }
+        *self.shared.job.lock().expect("pool lock") = None;
+        while self.shared.active.load(Ordering::Acquire) > 0 {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+impl Drop for WorkerPool {
+    fn drop(&mut self) {
+        self.shared.shutdown.store(true, Ordering::Release);
+        {
+            let _guard = self.shared.sleepers.lock().expect("pool lock");
+            self.shared.wake.notify_all();
+        }
+        for h in self.handles.drain(..) {
+            let _ = h.join();
+        }
+    }
+}

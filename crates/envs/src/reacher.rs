@@ -1,0 +1,272 @@
+use sacsim_sim::{RobotDescription, SimParameters, Simulation};
+
+use crate::rng::{SimRng, rng_from_seed, uniform};
+use crate::{BoxSpace, Env, EnvError, StepInfo, validate_action};
+
+/// The arm's URDF, compiled in so the environment works wherever the binary runs.
+pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf");
+/// Physics time per environment step (s): the reference's 2 frames of 0.01 s.
+pub const REACHER_DT: f64 = 0.02;
+/// Default solver substeps per environment step (each 0.02 / 6 = 3.3 ms): mean fingertip error
+/// at most 3.1 mm on the reference cases clear of the elbow limit.
+pub const REACHER_DEFAULT_SUBSTEPS: usize = 6;
+/// High-fidelity substeps per environment step (each 1.7 ms): at most 1.6 mm on those cases.
+pub const REACHER_HIGH_FIDELITY_SUBSTEPS: usize = 12;
+/// Episode length: truncated after this many steps.
+pub const REACHER_MAX_EPISODE_STEPS: usize = 50;
+/// Reset draws each joint angle from `U(-REACHER_RESET_ANGLE, REACHER_RESET_ANGLE)`.
+pub const REACHER_RESET_ANGLE: f64 = 0.1;
+/// Reset draws each joint speed from `U(-REACHER_RESET_SPEED, REACHER_RESET_SPEED)`.
+pub const REACHER_RESET_SPEED: f64 = 0.005;
+/// Reset draws the goal from `U(-REACHER_GOAL_RANGE, REACHER_GOAL_RANGE)^2` ...
+pub const REACHER_GOAL_RANGE: f64 = 0.2;
+/// ... until its norm is below this.
+pub const REACHER_GOAL_RADIUS: f64 = 0.2;
+/// Height of the arm's plane (m): the target lies in it too.
+pub const REACHER_PLANE_Z: f64 = 0.01;
+/// Weight of the distance term.
+pub const REACHER_DIST_WEIGHT: f64 = 1.0;
+/// Weight of the control term (the reference's docstring says 0.1; its code uses 1).
+pub const REACHER_CTRL_WEIGHT: f64 = 1.0;
+/// Registered reward threshold of the reference task.
+pub const REACHER_REWARD_THRESHOLD: f64 = -3.75;
+
+/// Options of the [`Reacher`] environment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReacherOptions {
+    /// Solver substeps per 0.02 s environment step. Default [`REACHER_DEFAULT_SUBSTEPS`].
+    pub substeps: usize,
+}
+
+impl Default for ReacherOptions {
+    fn default() -> Self {
+        ReacherOptions {
+            substeps: REACHER_DEFAULT_SUBSTEPS,
+        }
+    }
+}
+
+/// Reach a random target with the fingertip of a two-link planar arm: the `Reacher-v5` task on a
+/// rapier multibody loaded from `assets/urdf/reacher.urdf`.
+///
+/// **Description.** The arm (two 0.1 m links, hinges about z, armature 1 and damping 1 per joint,
+/// gear 200, elbow limited to +-3 rad) moves in a horizontal plane; a target point is drawn at
+/// each reset.
+///
+/// **Action space.** 2-d joint controls in `[-1, 1]`; the torque is `200 * clip(action, -1, 1)`.
+///
+/// **Observation.**
+///
+/// | index | value |
+/// |---|---|
+/// | 0, 1 | `cos q0`, `cos q1` |
+/// | 2, 3 | `sin q0`, `sin q1` |
+/// | 4, 5 | target x, y (m) |
+/// | 6, 7 | `qd0`, `qd1` (rad/s) |
+/// | 8, 9 | fingertip minus target, x and y (m) |
+///
+/// All bounds are infinite, as in the reference.
+///
+/// **Reward.** `reward_dist = -|fingertip - target|` (weight 1) plus `reward_ctrl = -sum(action^2)`
+/// (weight 1, on the raw, unclipped action), computed after the physics step.
+///
+/// **Start state.** `q ~ U(-0.1, 0.1)` per joint; goal `~ U(-0.2, 0.2)^2` redrawn until its norm
+/// is below 0.2; `qd ~ U(-0.005, 0.005)` per joint.
+///
+/// **Episode end.** Never terminates; truncated after 50 steps.
+///
+/// **Reference.** Gymnasium 1.4.0 `Reacher-v5` on MuJoCo. The task (observation, reward, resets,
+/// episode) is the same; the dynamics come from rapier: one 0.02 s step with `substeps` solver
+/// substeps (first-order, semi-implicit) where the reference takes two 0.01 s RK4 steps, and a
+/// hard elbow limit where the reference's is soft. The observation uses the final state (the
+/// reference's fingertip is from its last RK4 stage, a difference of up to 5e-6).
+#[derive(Debug)]
+pub struct Reacher {
+    sim: Simulation,
+    fingertip: usize,
+    target: [f64; 2],
+    rng: SimRng,
+    q: [f64; 2],
+    qd: [f64; 2],
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+}
+
+impl Reacher {
+    /// A Reacher with the given options, arm at `q = 0`, target at the origin.
+    pub fn new(options: ReacherOptions) -> Result<Self, EnvError> {
+        if options.substeps == 0 {
+            return Err(EnvError::BadOption(
+                "reacher substeps is 0: expected at least 1".into(),
+            ));
+        }
+        let description = RobotDescription::from_str_with_base(
+            REACHER_URDF,
+            "assets/urdf/reacher.urdf",
+            std::path::Path::new("assets/urdf"),
+        )
+        .map_err(|e| EnvError::BadOption(e.to_string()))?;
+        let params = SimParameters {
+            dt: REACHER_DT,
+            substeps: options.substeps,
+            gravity: [0.0, 0.0, -9.81],
+        };
+        let sim =
+            Simulation::new(description, params).map_err(|e| EnvError::BadOption(e.to_string()))?;
+        let fingertip = sim
+            .description()
+            .link_index("fingertip")
+            .ok_or_else(|| EnvError::BadOption("reacher.urdf has no fingertip link".into()))?;
+        Ok(Reacher {
+            sim,
+            fingertip,
+            target: [0.0, 0.0],
+            rng: rng_from_seed(0),
+            q: [0.0; 2],
+            qd: [0.0; 2],
+            observation_space: BoxSpace::uniform(10, f64::NEG_INFINITY, f64::INFINITY),
+            action_space: BoxSpace::uniform(2, -1.0, 1.0),
+        })
+    }
+
+    /// The simulation underneath (for rendering and inspection).
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// The target `(x, y)`.
+    pub fn target(&self) -> [f64; 2] {
+        self.target
+    }
+
+    /// The fingertip's world position.
+    pub fn fingertip(&self) -> [f64; 3] {
+        self.sim.link_pose(self.fingertip).translation
+    }
+
+    /// Sets the state as the reference lays it out: `qpos = [q0, q1, target_x, target_y]`,
+    /// `qvel = [qd0, qd1]` (further entries, the target's zero speeds, are ignored).
+    pub fn set_state(&mut self, qpos: &[f64], qvel: &[f64]) -> Result<(), EnvError> {
+        if qpos.len() != 4 || qvel.len() < 2 {
+            return Err(EnvError::BadState(format!(
+                "reacher state has {} positions and {} speeds: expected [q0, q1, target_x, target_y] and [qd0, qd1]",
+                qpos.len(),
+                qvel.len()
+            )));
+        }
+        if !qpos.iter().chain(&qvel[..2]).all(|v| v.is_finite()) {
+            return Err(EnvError::BadState(
+                "reacher state holds a non-finite value".into(),
+            ));
+        }
+        self.sim
+            .set_state(&qpos[..2], &qvel[..2])
+            .map_err(|e| EnvError::BadState(e.to_string()))?;
+        self.target = [qpos[2], qpos[3]];
+        self.read_state();
+        Ok(())
+    }
+
+    fn read_state(&mut self) {
+        self.sim.q_into(&mut self.q);
+        self.sim.qd_into(&mut self.qd);
+    }
+
+    fn distance_vector(&self) -> [f64; 3] {
+        let tip = self.fingertip();
+        [
+            tip[0] - self.target[0],
+            tip[1] - self.target[1],
+            tip[2] - REACHER_PLANE_Z,
+        ]
+    }
+
+    /// Writes the observation of the current state.
+    pub fn observe(&self, obs: &mut [f64]) {
+        let d = self.distance_vector();
+        let (s0, c0) = self.q[0].sin_cos();
+        let (s1, c1) = self.q[1].sin_cos();
+        obs.copy_from_slice(&[
+            c0,
+            c1,
+            s0,
+            s1,
+            self.target[0],
+            self.target[1],
+            self.qd[0],
+            self.qd[1],
+            d[0],
+            d[1],
+        ]);
+    }
+}
+
+impl Env for Reacher {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn reward_terms(&self) -> &'static [&'static str] {
+        &["reward_dist", "reward_ctrl"]
+    }
+
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        if let Some(s) = seed {
+            self.rng = rng_from_seed(s);
+        }
+        let r = &mut self.rng;
+        let q = [
+            uniform(r, -REACHER_RESET_ANGLE, REACHER_RESET_ANGLE),
+            uniform(r, -REACHER_RESET_ANGLE, REACHER_RESET_ANGLE),
+        ];
+        let goal = loop {
+            let g = [
+                uniform(r, -REACHER_GOAL_RANGE, REACHER_GOAL_RANGE),
+                uniform(r, -REACHER_GOAL_RANGE, REACHER_GOAL_RANGE),
+            ];
+            if g[0].hypot(g[1]) < REACHER_GOAL_RADIUS {
+                break g;
+            }
+        };
+        let qd = [
+            uniform(r, -REACHER_RESET_SPEED, REACHER_RESET_SPEED),
+            uniform(r, -REACHER_RESET_SPEED, REACHER_RESET_SPEED),
+        ];
+        self.sim
+            .set_state(&q, &qd)
+            .expect("reset state is finite and of the arm's size");
+        self.target = goal;
+        self.read_state();
+        self.observe(obs);
+    }
+
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut [f64],
+        terms: &mut [f64],
+    ) -> Result<StepInfo, EnvError> {
+        validate_action(&self.action_space, action)?;
+        let controls = [action[0].clamp(-1.0, 1.0), action[1].clamp(-1.0, 1.0)];
+        self.sim
+            .step(&controls)
+            .expect("controls are finite and of the arm's size");
+        self.read_state();
+        let d = self.distance_vector();
+        let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let reward_dist = -REACHER_DIST_WEIGHT * dist;
+        let reward_ctrl = -REACHER_CTRL_WEIGHT * (action[0] * action[0] + action[1] * action[1]);
+        terms[0] = reward_dist;
+        terms[1] = reward_ctrl;
+        self.observe(obs);
+        Ok(StepInfo {
+            reward: reward_dist + reward_ctrl,
+            terminated: false,
+            truncated: false,
+        })
+    }
+}

@@ -1,0 +1,250 @@
+use crate::rng::derive_seed;
+use crate::{Env, EnvError, WorkerPool, validate_action};
+
+/// Raw views of the batched buffers, split by copy index across worker threads.
+struct Lanes {
+    envs: *mut Box<dyn Env>,
+    actions: *const f64,
+    obs: *mut f64,
+    final_obs: *mut f64,
+    terms: *mut f64,
+    rewards: *mut f64,
+    terminated: *mut bool,
+    truncated: *mut bool,
+    returns: *mut f64,
+    lengths: *mut usize,
+    ended: *mut Option<(f64, usize)>,
+}
+
+// SAFETY: every task touches only the lanes of its own disjoint range of copies.
+unsafe impl Sync for Lanes {}
+
+/// `num_envs` copies of an environment stepped together, in parallel on a [`WorkerPool`], with
+/// contiguous batched buffers and same-step auto-reset.
+///
+/// When a copy's episode ends (terminated or truncated), the step resets it at once: its row of
+/// [`VecEnv::obs`] holds the new episode's first observation, and [`VecEnv::final_obs`] hands back
+/// the true final observation of the episode that ended, which the learner bootstraps from on
+/// truncation. Copy `i` is seeded with `derive_seed(seed, i)`; results are bit-identical for every
+/// number of threads, because each copy's computation depends on its index only.
+pub struct VecEnv {
+    envs: Vec<Box<dyn Env>>,
+    pool: WorkerPool,
+    obs_dim: usize,
+    act_dim: usize,
+    num_terms: usize,
+    obs: Vec<f64>,
+    final_obs: Vec<f64>,
+    terms: Vec<f64>,
+    rewards: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    returns: Vec<f64>,
+    lengths: Vec<usize>,
+    ended: Vec<Option<(f64, usize)>>,
+}
+
+impl std::fmt::Debug for VecEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VecEnv")
+            .field("num_envs", &self.envs.len())
+            .field("threads", &self.pool.threads())
+            .finish()
+    }
+}
+
+impl VecEnv {
+    /// Batches `envs` (all with the same spaces) and steps them on `threads` threads.
+    pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self, EnvError> {
+        let first = envs
+            .first()
+            .ok_or_else(|| EnvError::BadOption("num_envs is 0: expected at least 1".into()))?;
+        let obs_dim = first.observation_space().dim();
+        let act_dim = first.action_space().dim();
+        let num_terms = first.reward_terms().len();
+        if envs.iter().any(|e| {
+            e.observation_space() != first.observation_space()
+                || e.action_space() != first.action_space()
+        }) {
+            return Err(EnvError::BadOption(
+                "vectorised copies have different spaces".into(),
+            ));
+        }
+        let n = envs.len();
+        Ok(VecEnv {
+            pool: WorkerPool::new(threads.clamp(1, n)),
+            obs: vec![0.0; n * obs_dim],
+            final_obs: vec![0.0; n * obs_dim],
+            terms: vec![0.0; n * num_terms],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            returns: vec![0.0; n],
+            lengths: vec![0; n],
+            ended: vec![None; n],
+            envs,
+            obs_dim,
+            act_dim,
+            num_terms,
+        })
+    }
+
+    /// Number of copies.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Threads stepping the copies.
+    pub fn threads(&self) -> usize {
+        self.pool.threads()
+    }
+
+    /// Observation dimension.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action dimension.
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// The first copy (spaces, reward term names).
+    pub fn env(&self, i: usize) -> &dyn Env {
+        self.envs[i].as_ref()
+    }
+
+    /// Resets every copy, copy `i` with seed `derive_seed(seed, i)`.
+    pub fn reset(&mut self, seed: u64) -> &[f64] {
+        let d = self.obs_dim;
+        for (i, (env, obs)) in self
+            .envs
+            .iter_mut()
+            .zip(self.obs.chunks_exact_mut(d))
+            .enumerate()
+        {
+            env.reset_into(Some(derive_seed(seed, i as u64)), obs);
+        }
+        self.returns.fill(0.0);
+        self.lengths.fill(0);
+        self.ended.fill(None);
+        self.terminated.fill(false);
+        self.truncated.fill(false);
+        &self.obs
+    }
+
+    /// Steps every copy with its row of `actions` (`num_envs x act_dim`, row-major). Every action
+    /// is checked first; on an error nothing has moved.
+    pub fn step(&mut self, actions: &[f64]) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        if actions.len() != n * self.act_dim {
+            return Err(EnvError::ActionLength {
+                expected: n * self.act_dim,
+                got: actions.len(),
+            });
+        }
+        for (env, a) in self.envs.iter().zip(actions.chunks_exact(self.act_dim)) {
+            validate_action(env.action_space(), a)?;
+        }
+        let lanes = Lanes {
+            envs: self.envs.as_mut_ptr(),
+            actions: actions.as_ptr(),
+            obs: self.obs.as_mut_ptr(),
+            final_obs: self.final_obs.as_mut_ptr(),
+            terms: self.terms.as_mut_ptr(),
+            rewards: self.rewards.as_mut_ptr(),
+            terminated: self.terminated.as_mut_ptr(),
+            truncated: self.truncated.as_mut_ptr(),
+            returns: self.returns.as_mut_ptr(),
+            lengths: self.lengths.as_mut_ptr(),
+            ended: self.ended.as_mut_ptr(),
+        };
+        let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
+        let chunks = self.pool.threads();
+        let run = |c: usize| {
+            let (start, end) = (c * n / chunks, (c + 1) * n / chunks);
+            for i in start..end {
+                // SAFETY: copy `i` belongs to this task alone; all buffers have `n` rows.
+                unsafe { step_one(&lanes, i, od, ad, nt) };
+            }
+        };
+        self.pool.run(chunks, &run);
+        Ok(())
+    }
+
+    /// Observations, `num_envs x obs_dim` (after an auto-reset, the new episode's first).
+    pub fn obs(&self) -> &[f64] {
+        &self.obs
+    }
+
+    /// Rewards of the last step.
+    pub fn rewards(&self) -> &[f64] {
+        &self.rewards
+    }
+
+    /// Reward terms of the last step, `num_envs x terms`.
+    pub fn reward_terms(&self) -> &[f64] {
+        &self.terms
+    }
+
+    /// `terminated` flags of the last step.
+    pub fn terminated(&self) -> &[bool] {
+        &self.terminated
+    }
+
+    /// `truncated` flags of the last step.
+    pub fn truncated(&self) -> &[bool] {
+        &self.truncated
+    }
+
+    /// The true final observation of copy `i` if its episode ended at the last step.
+    pub fn final_obs(&self, i: usize) -> Option<&[f64]> {
+        (self.terminated[i] || self.truncated[i])
+            .then(|| &self.final_obs[i * self.obs_dim..(i + 1) * self.obs_dim])
+    }
+
+    /// The observation a learner should store as `next_obs` for copy `i`'s last transition: the
+    /// final observation if the episode ended, else the current one.
+    pub fn next_obs(&self, i: usize) -> &[f64] {
+        self.final_obs(i)
+            .unwrap_or(&self.obs[i * self.obs_dim..(i + 1) * self.obs_dim])
+    }
+
+    /// `(return, length)` of copy `i`'s episode if it ended at the last step.
+    pub fn ended_episode(&self, i: usize) -> Option<(f64, usize)> {
+        self.ended[i]
+    }
+}
+
+/// Steps copy `i` and auto-resets it if its episode ended.
+///
+/// # Safety
+/// `i` is below the number of copies, and no other thread touches copy `i`'s lanes.
+unsafe fn step_one(l: &Lanes, i: usize, od: usize, ad: usize, nt: usize) {
+    unsafe {
+        let env = &mut *l.envs.add(i);
+        let action = std::slice::from_raw_parts(l.actions.add(i * ad), ad);
+        let obs = std::slice::from_raw_parts_mut(l.obs.add(i * od), od);
+        let terms = std::slice::from_raw_parts_mut(l.terms.add(i * nt), nt);
+        let info = env
+            .step_into(action, obs, terms)
+            .expect("actions were validated before stepping");
+        *l.rewards.add(i) = info.reward;
+        *l.terminated.add(i) = info.terminated;
+        *l.truncated.add(i) = info.truncated;
+        let ret = &mut *l.returns.add(i);
+        let len = &mut *l.lengths.add(i);
+        *ret += info.reward;
+        *len += 1;
+        let ended = &mut *l.ended.add(i);
+        if info.terminated || info.truncated {
+            std::slice::from_raw_parts_mut(l.final_obs.add(i * od), od).copy_from_slice(obs);
+            *ended = Some((*ret, *len));
+            *ret = 0.0;
+            *len = 0;
+            env.reset_into(None, obs);
+        } else {
+            *ended = None;
+        }
+    }
+}
