@@ -41,6 +41,18 @@ pub struct StepInfo {
     pub truncated: bool,
 }
 
+/// Everything needed to put an environment back exactly where it was: its physical state, its
+/// generator, and the steps taken in the current episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EnvSnapshot {
+    /// The environment's own state vector (its meaning is the environment's).
+    pub state: Vec<f64>,
+    /// The generator.
+    pub rng: crate::SimRng,
+    /// Steps taken in the current episode (set by [`TimeLimit`]).
+    pub elapsed: u64,
+}
+
 /// One step's full outcome, for callers that prefer owned values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Transition {
@@ -75,6 +87,11 @@ pub trait Env: Send {
         obs: &mut [f64],
         terms: &mut [f64],
     ) -> Result<StepInfo, EnvError>;
+
+    /// A snapshot of the full state.
+    fn snapshot(&self) -> EnvSnapshot;
+    /// Restores a snapshot taken from an environment of the same kind.
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError>;
 
     /// Starts an episode and returns its first observation.
     fn reset(&mut self, seed: Option<u64>) -> Vec<f64> {
@@ -112,6 +129,12 @@ impl<E: Env + ?Sized> Env for Box<E> {
         terms: &mut [f64],
     ) -> Result<StepInfo, EnvError> {
         (**self).step_into(action, obs, terms)
+    }
+    fn snapshot(&self) -> EnvSnapshot {
+        (**self).snapshot()
+    }
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        (**self).restore(snapshot)
     }
 }
 
@@ -194,5 +217,16 @@ impl<E: Env> Env for TimeLimit<E> {
             info.truncated = true;
         }
         Ok(info)
+    }
+    fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
+            elapsed: self.elapsed as u64,
+            ..self.env.snapshot()
+        }
+    }
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        self.env.restore(snapshot)?;
+        self.elapsed = snapshot.elapsed as usize;
+        Ok(())
     }
 }

@@ -26,11 +26,11 @@ mod space;
 mod vec_env;
 
 pub use check::{CheckError, check_env};
-pub use env::{Env, EnvError, StepInfo, TimeLimit, Transition, validate_action};
+pub use env::{Env, EnvError, EnvSnapshot, StepInfo, TimeLimit, Transition, validate_action};
 pub use pendulum::*;
 pub use pool::WorkerPool;
 pub use reacher::*;
-pub use registry::{EnvKind, EnvOptions, make_env, make_vec_env};
+pub use registry::{EnvKind, EnvOptions, make_env, make_envs, make_vec_env};
 pub use rng::{SimRng, derive_seed, rng_from_seed, uniform, uniform01};
 pub use space::BoxSpace;
-pub use vec_env::VecEnv;
+pub use vec_env::{VecEnv, VecEnvSnapshot};

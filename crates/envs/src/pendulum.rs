@@ -1,5 +1,5 @@
 use crate::rng::{SimRng, rng_from_seed, uniform};
-use crate::{BoxSpace, Env, EnvError, StepInfo, validate_action};
+use crate::{BoxSpace, Env, EnvError, EnvSnapshot, StepInfo, validate_action};
 
 /// Gravity (m/s^2). Gymnasium's default for Pendulum-v1 is 10.0, not 9.81.
 pub const PENDULUM_G: f64 = 10.0;
@@ -165,5 +165,25 @@ impl Env for Pendulum {
             terminated: false,
             truncated: false,
         })
+    }
+
+    fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
+            state: vec![self.theta, self.theta_dot],
+            rng: self.rng.clone(),
+            elapsed: 0,
+        }
+    }
+
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        let [theta, theta_dot] = snapshot.state[..] else {
+            return Err(EnvError::BadState(format!(
+                "pendulum snapshot has {} values: expected 2",
+                snapshot.state.len()
+            )));
+        };
+        self.set_state([theta, theta_dot])?;
+        self.rng = snapshot.rng.clone();
+        Ok(())
     }
 }

@@ -24,6 +24,8 @@ struct Shared {
 /// each task's result depend on its index only, so results are the same for every thread count.
 pub struct WorkerPool {
     threads: usize,
+    /// Serialises callers: one job at a time.
+    busy: Mutex<()>,
     shared: Arc<Shared>,
     handles: Vec<JoinHandle<()>>,
 }
@@ -108,6 +110,7 @@ impl WorkerPool {
             .collect();
         WorkerPool {
             threads,
+            busy: Mutex::new(()),
             shared,
             handles,
         }
@@ -124,6 +127,7 @@ impl WorkerPool {
             (0..tasks).for_each(f);
             return;
         }
+        let _one_job_at_a_time = self.busy.lock().expect("pool lock");
         // SAFETY: workers take the reference only while it is published under the `job` lock and
         // are counted in `active` while they use it; it is withdrawn and `active` drained to zero
         // before this function returns, so no worker uses it after `f`'s borrow ends.

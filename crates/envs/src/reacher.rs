@@ -1,7 +1,7 @@
 use sacsim_sim::{RobotDescription, SimParameters, Simulation};
 
 use crate::rng::{SimRng, rng_from_seed, uniform};
-use crate::{BoxSpace, Env, EnvError, StepInfo, validate_action};
+use crate::{BoxSpace, Env, EnvError, EnvSnapshot, StepInfo, validate_action};
 
 /// The arm's URDF, compiled in so the environment works wherever the binary runs.
 pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf");
@@ -268,5 +268,33 @@ impl Env for Reacher {
             terminated: false,
             truncated: false,
         })
+    }
+
+    fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
+            state: vec![
+                self.q[0],
+                self.q[1],
+                self.target[0],
+                self.target[1],
+                self.qd[0],
+                self.qd[1],
+            ],
+            rng: self.rng.clone(),
+            elapsed: 0,
+        }
+    }
+
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        let s = &snapshot.state;
+        if s.len() != 6 {
+            return Err(EnvError::BadState(format!(
+                "reacher snapshot has {} values: expected 6",
+                s.len()
+            )));
+        }
+        self.set_state(&s[..4], &s[4..6])?;
+        self.rng = snapshot.rng.clone();
+        Ok(())
     }
 }

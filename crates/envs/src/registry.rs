@@ -69,6 +69,15 @@ pub fn make_env(kind: EnvKind, options: &EnvOptions) -> Result<Box<dyn Env>, Env
     })
 }
 
+/// `num_envs` time-limited copies of an environment.
+pub fn make_envs(
+    kind: EnvKind,
+    options: &EnvOptions,
+    num_envs: usize,
+) -> Result<Vec<Box<dyn Env>>, EnvError> {
+    (0..num_envs).map(|_| make_env(kind, options)).collect()
+}
+
 /// Makes a [`VecEnv`] of `num_envs` time-limited copies stepped on `threads` threads.
 pub fn make_vec_env(
     kind: EnvKind,
@@ -76,8 +85,5 @@ pub fn make_vec_env(
     num_envs: usize,
     threads: usize,
 ) -> Result<VecEnv, EnvError> {
-    let envs = (0..num_envs)
-        .map(|_| make_env(kind, options))
-        .collect::<Result<Vec<_>, _>>()?;
-    VecEnv::new(envs, threads)
+    VecEnv::new(make_envs(kind, options, num_envs)?, threads)
 }

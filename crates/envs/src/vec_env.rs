@@ -1,5 +1,19 @@
 use crate::rng::derive_seed;
-use crate::{Env, EnvError, WorkerPool, validate_action};
+use crate::{Env, EnvError, EnvSnapshot, WorkerPool, validate_action};
+
+/// The state of a [`VecEnv`]: every copy's snapshot, the current observations, and the
+/// running returns and lengths of the episodes in progress.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VecEnvSnapshot {
+    /// Per copy.
+    pub envs: Vec<EnvSnapshot>,
+    /// `num_envs x obs_dim`.
+    pub obs: Vec<f64>,
+    /// Return so far of each copy's episode.
+    pub returns: Vec<f64>,
+    /// Length so far of each copy's episode.
+    pub lengths: Vec<u64>,
+}
 
 /// Raw views of the batched buffers, split by copy index across worker threads.
 struct Lanes {
@@ -29,7 +43,7 @@ unsafe impl Sync for Lanes {}
 /// number of threads, because each copy's computation depends on its index only.
 pub struct VecEnv {
     envs: Vec<Box<dyn Env>>,
-    pool: WorkerPool,
+    pool: std::sync::Arc<WorkerPool>,
     obs_dim: usize,
     act_dim: usize,
     num_terms: usize,
@@ -56,6 +70,15 @@ impl std::fmt::Debug for VecEnv {
 impl VecEnv {
     /// Batches `envs` (all with the same spaces) and steps them on `threads` threads.
     pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self, EnvError> {
+        let pool = WorkerPool::new(threads.clamp(1, envs.len().max(1)));
+        Self::with_pool(envs, std::sync::Arc::new(pool))
+    }
+
+    /// Batches `envs` and steps them on a shared pool (e.g. the trainer's).
+    pub fn with_pool(
+        envs: Vec<Box<dyn Env>>,
+        pool: std::sync::Arc<WorkerPool>,
+    ) -> Result<Self, EnvError> {
         let first = envs
             .first()
             .ok_or_else(|| EnvError::BadOption("num_envs is 0: expected at least 1".into()))?;
@@ -72,7 +95,7 @@ impl VecEnv {
         }
         let n = envs.len();
         Ok(VecEnv {
-            pool: WorkerPool::new(threads.clamp(1, n)),
+            pool,
             obs: vec![0.0; n * obs_dim],
             final_obs: vec![0.0; n * obs_dim],
             terms: vec![0.0; n * num_terms],
@@ -160,7 +183,7 @@ impl VecEnv {
             ended: self.ended.as_mut_ptr(),
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
-        let chunks = self.pool.threads();
+        let chunks = self.pool.threads().min(n);
         let run = |c: usize| {
             let (start, end) = (c * n / chunks, (c + 1) * n / chunks);
             for i in start..end {
@@ -169,6 +192,43 @@ impl VecEnv {
             }
         };
         self.pool.run(chunks, &run);
+        Ok(())
+    }
+
+    /// A snapshot of every copy and of the episode bookkeeping.
+    pub fn snapshot(&self) -> VecEnvSnapshot {
+        VecEnvSnapshot {
+            envs: self.envs.iter().map(|e| e.snapshot()).collect(),
+            obs: self.obs.clone(),
+            returns: self.returns.clone(),
+            lengths: self.lengths.iter().map(|&l| l as u64).collect(),
+        }
+    }
+
+    /// Restores a snapshot of a vectorised env of the same kind and size.
+    pub fn restore(&mut self, snapshot: &VecEnvSnapshot) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        if snapshot.envs.len() != n
+            || snapshot.obs.len() != self.obs.len()
+            || snapshot.returns.len() != n
+            || snapshot.lengths.len() != n
+        {
+            return Err(EnvError::BadState(format!(
+                "snapshot of {} copies does not fit a vectorised env of {n}",
+                snapshot.envs.len()
+            )));
+        }
+        for (e, s) in self.envs.iter_mut().zip(&snapshot.envs) {
+            e.restore(s)?;
+        }
+        self.obs.copy_from_slice(&snapshot.obs);
+        self.returns.copy_from_slice(&snapshot.returns);
+        for (l, s) in self.lengths.iter_mut().zip(&snapshot.lengths) {
+            *l = *s as usize;
+        }
+        self.ended.fill(None);
+        self.terminated.fill(false);
+        self.truncated.fill(false);
         Ok(())
     }
 

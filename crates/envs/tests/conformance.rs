@@ -40,6 +40,17 @@ fn checker_catches_a_broken_env() {
             t[0] = 0.0;
             Ok(StepInfo::default())
         }
+        fn snapshot(&self) -> EnvSnapshot {
+            EnvSnapshot {
+                state: vec![self.0 as f64],
+                rng: rng_from_seed(0),
+                elapsed: 0,
+            }
+        }
+        fn restore(&mut self, s: &EnvSnapshot) -> Result<(), EnvError> {
+            self.0 = s.state[0] as u64;
+            Ok(())
+        }
     }
     let make = || -> Box<dyn Env> {
         Box::new(TimeLimit::new(

@@ -296,9 +296,15 @@ impl Simulation {
             .multibody_joints
             .get_mut(h)
             .expect("multibody exists");
+        // Two displacements, -q_current then +q, so the coordinates become exactly q (one
+        // displacement of q - q_current would round).
         self.displacement.iter_mut().for_each(|d| *d = 0.0);
         for (i, s) in self.slots.iter().enumerate() {
-            self.displacement[s.assembly] = (q[i] - current[i]) as Real;
+            self.displacement[s.assembly] = -(current[i] as Real);
+        }
+        mb.apply_displacements(&self.displacement);
+        for (i, s) in self.slots.iter().enumerate() {
+            self.displacement[s.assembly] = q[i] as Real;
         }
         mb.apply_displacements(&self.displacement);
         {

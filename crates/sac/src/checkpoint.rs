@@ -1,0 +1,563 @@
+//! Checkpoints: every network and optimizer moment as safetensors (loadable from PyTorch), the
+//! replay buffer as safetensors, and a JSON file with the config, counters, temperature,
+//! generator states and environment snapshots.
+//!
+//! A checkpoint is written into a temporary folder, each file flushed to disk, and then renamed
+//! to `checkpoints/step-NNNNNNNNN`: a crash at any point leaves either the complete folder or
+//! none. Every file's size and FNV-1a hash are recorded in `state.json` and checked on load.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::trainer::EnvFactory;
+use crate::{Adam, Mlp, SacConfig, SacError, SimRng, Trainer};
+
+const FORMAT: u32 = 1;
+const MODEL: &str = "model.safetensors";
+const OPTIMIZER: &str = "optimizer.safetensors";
+const REPLAY: &str = "replay.safetensors";
+const STATE: &str = "state.json";
+
+/// A checkpoint folder of a run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CheckpointInfo {
+    /// Environment steps when it was saved.
+    pub step: u64,
+    /// The folder.
+    pub path: PathBuf,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct FileDigest {
+    bytes: u64,
+    fnv1a64: String,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct ReplayState {
+    len: usize,
+    cursor: usize,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct CheckpointState {
+    format: u32,
+    config: SacConfig,
+    obs_dim: usize,
+    act_dim: usize,
+    env_steps: u64,
+    episodes: u64,
+    updates: u64,
+    updates_owed: f64,
+    last_eval: Option<f64>,
+    log_alpha: f32,
+    alpha_adam: [f32; 2],
+    adam_steps: BTreeMap<String, u64>,
+    agent_rng: SimRng,
+    venv: sacsim_envs::VecEnvSnapshot,
+    replay: Option<ReplayState>,
+    files: BTreeMap<String, FileDigest>,
+}
+
+fn fnv1a64(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+fn le_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn err(path: &Path, message: impl Into<String>) -> SacError {
+    SacError::Checkpoint {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+fn write_synced(path: &Path, bytes: &[u8]) -> Result<FileDigest, SacError> {
+    let mut f =
+        std::fs::File::create(path).map_err(|e| err(path, format!("cannot create: {e}")))?;
+    f.write_all(bytes)
+        .and_then(|_| f.sync_all())
+        .map_err(|e| err(path, format!("cannot write: {e}")))?;
+    Ok(FileDigest {
+        bytes: bytes.len() as u64,
+        fnv1a64: fnv1a64(bytes),
+    })
+}
+
+fn serialize_tensors(
+    tensors: &[(String, Vec<usize>, Vec<u8>)],
+    path: &Path,
+) -> Result<Vec<u8>, SacError> {
+    let views: Vec<(String, TensorView)> = tensors
+        .iter()
+        .map(|(n, shape, data)| {
+            TensorView::new(Dtype::F32, shape.clone(), data)
+                .map(|v| (n.clone(), v))
+                .map_err(|e| err(path, e.to_string()))
+        })
+        .collect::<Result<_, _>>()?;
+    safetensors::serialize(views, None).map_err(|e| err(path, e.to_string()))
+}
+
+fn network_tensors(net: &Mlp, values: &[f32], suffix: &str) -> Vec<(String, Vec<usize>, Vec<u8>)> {
+    net.tensors()
+        .into_iter()
+        .map(|(name, shape, off, len)| {
+            (
+                format!("{name}{suffix}"),
+                shape,
+                le_bytes(&values[off..off + len]),
+            )
+        })
+        .collect()
+}
+
+/// Reads a file and checks it against its recorded digest.
+fn read_checked(
+    dir: &Path,
+    name: &str,
+    files: &BTreeMap<String, FileDigest>,
+) -> Result<Vec<u8>, SacError> {
+    let path = dir.join(name);
+    let bytes = std::fs::read(&path).map_err(|e| err(&path, format!("cannot read: {e}")))?;
+    let digest = files
+        .get(name)
+        .ok_or_else(|| err(&path, "not listed in state.json"))?;
+    if bytes.len() as u64 != digest.bytes {
+        return Err(err(
+            &path,
+            format!(
+                "truncated or corrupted: {} bytes, state.json recorded {}",
+                bytes.len(),
+                digest.bytes
+            ),
+        ));
+    }
+    if fnv1a64(&bytes) != digest.fnv1a64 {
+        return Err(err(
+            &path,
+            "corrupted: content hash does not match state.json",
+        ));
+    }
+    Ok(bytes)
+}
+
+/// Copies tensor `name` of `shape` into `out`.
+fn load_tensor(
+    st: &SafeTensors,
+    path: &Path,
+    name: &str,
+    shape: &[usize],
+    out: &mut [f32],
+) -> Result<(), SacError> {
+    let t = st
+        .tensor(name)
+        .map_err(|_| err(path, format!("has no tensor '{name}'")))?;
+    if t.dtype() != Dtype::F32 || t.shape() != shape {
+        return Err(err(
+            path,
+            format!(
+                "tensor '{name}' is {:?} {:?}: expected F32 {shape:?} (a checkpoint of another environment or network size?)",
+                t.dtype(),
+                t.shape()
+            ),
+        ));
+    }
+    for (o, c) in out.iter_mut().zip(t.data().chunks_exact(4)) {
+        *o = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+    }
+    Ok(())
+}
+
+fn load_network(
+    st: &SafeTensors,
+    path: &Path,
+    net: &mut Mlp,
+    values_of: impl Fn(&mut Mlp) -> &mut Vec<f32>,
+    suffix: &str,
+) -> Result<(), SacError> {
+    let tensors = net.tensors();
+    let values = values_of(net);
+    for (name, shape, off, len) in tensors {
+        load_tensor(
+            st,
+            path,
+            &format!("{name}{suffix}"),
+            &shape,
+            &mut values[off..off + len],
+        )?;
+    }
+    Ok(())
+}
+
+/// The complete checkpoints of a run, oldest first.
+pub fn list_checkpoints(run_dir: &Path) -> Vec<CheckpointInfo> {
+    let Ok(entries) = std::fs::read_dir(run_dir.join("checkpoints")) else {
+        return Vec::new();
+    };
+    let mut out: Vec<CheckpointInfo> = entries
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let step = name.strip_prefix("step-")?.parse().ok()?;
+            e.path().join(STATE).is_file().then(|| CheckpointInfo {
+                step,
+                path: e.path(),
+            })
+        })
+        .collect();
+    out.sort_by_key(|c| c.step);
+    out
+}
+
+/// The newest complete checkpoint of a run.
+pub fn latest_checkpoint(run_dir: &Path) -> Option<CheckpointInfo> {
+    list_checkpoints(run_dir).pop()
+}
+
+impl Trainer {
+    /// Saves a checkpoint under `run_dir/checkpoints/step-NNNNNNNNN` atomically and returns its
+    /// folder. Only the newest checkpoint keeps the replay buffer; older ones keep their weights
+    /// (for evaluation) and drop it.
+    pub fn save_checkpoint(&self, run_dir: &Path) -> Result<PathBuf, SacError> {
+        if let Some(d) = &self.diverged {
+            return Err(err(run_dir, format!("not saved: {d}")));
+        }
+        self.check_parameters()?;
+        let root = run_dir.join("checkpoints");
+        std::fs::create_dir_all(&root).map_err(|e| err(&root, format!("cannot create: {e}")))?;
+        let final_dir = root.join(format!("step-{:09}", self.env_steps));
+        if final_dir.join(STATE).is_file() {
+            // Same step, same state: the run is deterministic.
+            return Ok(final_dir);
+        }
+        let tmp = root.join(format!(
+            ".tmp-step-{:09}-{}",
+            self.env_steps,
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(|e| err(&tmp, format!("cannot create: {e}")))?;
+
+        let agent = &self.agent;
+        let mut model = network_tensors(&agent.actor, &agent.actor.params, "");
+        let mut optim = network_tensors(&agent.actor, &agent.actor_adam.m, ".exp_avg");
+        optim.extend(network_tensors(
+            &agent.actor,
+            &agent.actor_adam.v,
+            ".exp_avg_sq",
+        ));
+        let mut adam_steps = BTreeMap::new();
+        adam_steps.insert("actor".to_string(), agent.actor_adam.t);
+        for c in &agent.critics {
+            let c = c.lock().expect("lock");
+            model.extend(network_tensors(&c.net, &c.net.params, ""));
+            model.extend(network_tensors(&c.target, &c.target.params, ""));
+            optim.extend(network_tensors(&c.net, &c.adam.m, ".exp_avg"));
+            optim.extend(network_tensors(&c.net, &c.adam.v, ".exp_avg_sq"));
+            adam_steps.insert(c.net.name().to_string(), c.adam.t);
+        }
+        if let Some(v) = &agent.value {
+            let v = v.lock().expect("lock");
+            model.extend(network_tensors(&v.net, &v.net.params, ""));
+            model.extend(network_tensors(&v.target, &v.target.params, ""));
+            optim.extend(network_tensors(&v.net, &v.adam.m, ".exp_avg"));
+            optim.extend(network_tensors(&v.net, &v.adam.v, ".exp_avg_sq"));
+            adam_steps.insert(v.net.name().to_string(), v.adam.t);
+        }
+        model.push(("log_alpha".into(), vec![1], le_bytes(&[agent.log_alpha])));
+        let mut files = BTreeMap::new();
+        let model_bytes = serialize_tensors(&model, &tmp.join(MODEL))?;
+        files.insert(
+            MODEL.to_string(),
+            write_synced(&tmp.join(MODEL), &model_bytes)?,
+        );
+        drop(model_bytes);
+        let optim_bytes = serialize_tensors(&optim, &tmp.join(OPTIMIZER))?;
+        files.insert(
+            OPTIMIZER.to_string(),
+            write_synced(&tmp.join(OPTIMIZER), &optim_bytes)?,
+        );
+
+        let replay = if self.config.save_replay {
+            let b = &self.buffer;
+            let rows = b.len();
+            let (od, ad) = (b.obs_dim(), b.act_dim());
+            let tensors = vec![
+                (
+                    "obs".to_string(),
+                    vec![rows, od],
+                    le_bytes(&b.obs[..rows * od]),
+                ),
+                (
+                    "action".to_string(),
+                    vec![rows, ad],
+                    le_bytes(&b.action[..rows * ad]),
+                ),
+                (
+                    "reward".to_string(),
+                    vec![rows],
+                    le_bytes(&b.reward[..rows]),
+                ),
+                (
+                    "next_obs".to_string(),
+                    vec![rows, od],
+                    le_bytes(&b.next_obs[..rows * od]),
+                ),
+                (
+                    "terminated".to_string(),
+                    vec![rows],
+                    le_bytes(&b.terminated[..rows]),
+                ),
+            ];
+            let bytes = serialize_tensors(&tensors, &tmp.join(REPLAY))?;
+            files.insert(REPLAY.to_string(), write_synced(&tmp.join(REPLAY), &bytes)?);
+            Some(ReplayState {
+                len: rows,
+                cursor: b.cursor(),
+            })
+        } else {
+            None
+        };
+
+        let state = CheckpointState {
+            format: FORMAT,
+            config: self.config.clone(),
+            obs_dim: self.venv.obs_dim(),
+            act_dim: self.venv.act_dim(),
+            env_steps: self.env_steps,
+            episodes: self.episodes,
+            updates: agent.updates,
+            updates_owed: self.updates_owed,
+            last_eval: self.last_eval,
+            log_alpha: agent.log_alpha,
+            alpha_adam: [agent.alpha_adam.m[0], agent.alpha_adam.v[0]],
+            adam_steps: {
+                let mut s = adam_steps;
+                s.insert("log_alpha".into(), agent.alpha_adam.t);
+                s
+            },
+            agent_rng: agent.rng.clone(),
+            venv: self.venv.snapshot(),
+            replay,
+            files,
+        };
+        let json = serde_json::to_vec_pretty(&state).map_err(|e| err(&tmp, e.to_string()))?;
+        write_synced(&tmp.join(STATE), &json)?;
+        std::fs::rename(&tmp, &final_dir).map_err(|e| {
+            err(
+                &final_dir,
+                format!("cannot move the finished checkpoint into place: {e}"),
+            )
+        })?;
+        if let Ok(d) = std::fs::File::open(&root) {
+            let _ = d.sync_all();
+        }
+        // Older checkpoints keep their weights; only the newest keeps the replay buffer.
+        for old in list_checkpoints(run_dir) {
+            if old.step != self.env_steps {
+                let _ = std::fs::remove_file(old.path.join(REPLAY));
+            }
+        }
+        Ok(final_dir)
+    }
+
+    /// Loads a checkpoint folder into a trainer that continues exactly where it was saved (with
+    /// the replay buffer it kept). `factory` builds the environments for a custom environment;
+    /// `None` uses the config's built-in one.
+    pub fn load_checkpoint(
+        dir: &Path,
+        threads: usize,
+        factory: Option<&EnvFactory>,
+    ) -> Result<Trainer, SacError> {
+        Self::load_impl(dir, threads, factory, true)
+    }
+
+    /// Loads only what acting needs (weights, config); the replay buffer is not required.
+    pub fn load_for_eval(dir: &Path, threads: usize) -> Result<Trainer, SacError> {
+        Self::load_impl(dir, threads, None, false)
+    }
+
+    fn load_impl(
+        dir: &Path,
+        threads: usize,
+        factory: Option<&EnvFactory>,
+        need_replay: bool,
+    ) -> Result<Trainer, SacError> {
+        let state_path = dir.join(STATE);
+        let text = std::fs::read(&state_path).map_err(|e| {
+            err(
+                &state_path,
+                format!("cannot read: {e} (is this a sacsim checkpoint?)"),
+            )
+        })?;
+        let state: CheckpointState = serde_json::from_slice(&text).map_err(|e| {
+            err(
+                &state_path,
+                format!("corrupted or not a sacsim checkpoint: {e}"),
+            )
+        })?;
+        if state.format != FORMAT {
+            return Err(err(
+                &state_path,
+                format!("format {} is not the supported {FORMAT}", state.format),
+            ));
+        }
+        state
+            .config
+            .validate()
+            .map_err(|e| err(&state_path, e.to_string()))?;
+        let mut trainer = match factory {
+            Some(f) => Trainer::with_factory(state.config.clone(), threads, f)?,
+            None => Trainer::new(state.config.clone(), threads)?,
+        };
+        if trainer.venv.obs_dim() != state.obs_dim || trainer.venv.act_dim() != state.act_dim {
+            return Err(err(
+                &state_path,
+                format!(
+                    "saved for {}-d observations and {}-d actions; the environment has {} and {}",
+                    state.obs_dim,
+                    state.act_dim,
+                    trainer.venv.obs_dim(),
+                    trainer.venv.act_dim()
+                ),
+            ));
+        }
+        let model_path = dir.join(MODEL);
+        let model_bytes = read_checked(dir, MODEL, &state.files)?;
+        let model = SafeTensors::deserialize(&model_bytes)
+            .map_err(|e| err(&model_path, format!("not a valid safetensors file: {e}")))?;
+        let optim_path = dir.join(OPTIMIZER);
+        let optim_bytes = read_checked(dir, OPTIMIZER, &state.files)?;
+        let optim = SafeTensors::deserialize(&optim_bytes)
+            .map_err(|e| err(&optim_path, format!("not a valid safetensors file: {e}")))?;
+        let steps = |name: &str| state.adam_steps.get(name).copied().unwrap_or(0);
+
+        let agent = &mut trainer.agent;
+        load_network(&model, &model_path, &mut agent.actor, |n| &mut n.params, "")?;
+        load_adam(
+            &optim,
+            &optim_path,
+            &agent.actor,
+            &mut agent.actor_adam,
+            steps("actor"),
+        )?;
+        for c in &agent.critics {
+            let mut c = c.lock().expect("lock");
+            let c = &mut *c;
+            load_network(&model, &model_path, &mut c.net, |n| &mut n.params, "")?;
+            load_network(&model, &model_path, &mut c.target, |n| &mut n.params, "")?;
+            let t = steps(c.net.name());
+            load_adam(&optim, &optim_path, &c.net, &mut c.adam, t)?;
+        }
+        if let Some(v) = &agent.value {
+            let mut v = v.lock().expect("lock");
+            let v = &mut *v;
+            load_network(&model, &model_path, &mut v.net, |n| &mut n.params, "")?;
+            load_network(&model, &model_path, &mut v.target, |n| &mut n.params, "")?;
+            let t = steps(v.net.name());
+            load_adam(&optim, &optim_path, &v.net, &mut v.adam, t)?;
+        }
+        let mut la = [0.0f32];
+        load_tensor(&model, &model_path, "log_alpha", &[1], &mut la)?;
+        agent.log_alpha = la[0];
+        agent.alpha_adam.m[0] = state.alpha_adam[0];
+        agent.alpha_adam.v[0] = state.alpha_adam[1];
+        agent.alpha_adam.t = steps("log_alpha");
+        agent.updates = state.updates;
+        agent.rng = state.agent_rng.clone();
+
+        if need_replay {
+            let Some(rs) = &state.replay else {
+                return Err(err(
+                    dir,
+                    "saved without its replay buffer (save_replay = false): a resume would not continue the same run",
+                ));
+            };
+            if !dir.join(REPLAY).is_file() {
+                return Err(err(
+                    dir,
+                    "its replay buffer was pruned (only the newest checkpoint keeps one): resume from the newest",
+                ));
+            }
+            let path = dir.join(REPLAY);
+            let bytes = read_checked(dir, REPLAY, &state.files)?;
+            let st = SafeTensors::deserialize(&bytes)
+                .map_err(|e| err(&path, format!("not a valid safetensors file: {e}")))?;
+            let b = &mut trainer.buffer;
+            let (od, ad, rows) = (b.obs_dim(), b.act_dim(), rs.len);
+            if rows > b.capacity() {
+                return Err(err(
+                    &path,
+                    format!("{rows} transitions exceed buffer_size {}", b.capacity()),
+                ));
+            }
+            load_tensor(&st, &path, "obs", &[rows, od], &mut b.obs[..rows * od])?;
+            load_tensor(
+                &st,
+                &path,
+                "action",
+                &[rows, ad],
+                &mut b.action[..rows * ad],
+            )?;
+            load_tensor(&st, &path, "reward", &[rows], &mut b.reward[..rows])?;
+            load_tensor(
+                &st,
+                &path,
+                "next_obs",
+                &[rows, od],
+                &mut b.next_obs[..rows * od],
+            )?;
+            load_tensor(&st, &path, "terminated", &[rows], &mut b.terminated[..rows])?;
+            b.set_fill(rows, rs.cursor);
+            trainer
+                .venv
+                .restore(&state.venv)
+                .map_err(|e| err(&state_path, e.to_string()))?;
+        }
+        trainer.env_steps = state.env_steps;
+        trainer.episodes = state.episodes;
+        trainer.updates_owed = state.updates_owed;
+        trainer.last_eval = state.last_eval;
+        trainer.check_parameters()?;
+        Ok(trainer)
+    }
+}
+
+fn load_adam(
+    st: &SafeTensors,
+    path: &Path,
+    net: &Mlp,
+    adam: &mut Adam,
+    t: u64,
+) -> Result<(), SacError> {
+    for (name, shape, off, len) in net.tensors() {
+        load_tensor(
+            st,
+            path,
+            &format!("{name}.exp_avg"),
+            &shape,
+            &mut adam.m[off..off + len],
+        )?;
+        load_tensor(
+            st,
+            path,
+            &format!("{name}.exp_avg_sq"),
+            &shape,
+            &mut adam.v[off..off + len],
+        )?;
+    }
+    adam.t = t;
+    Ok(())
+}

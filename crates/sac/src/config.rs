@@ -1,0 +1,372 @@
+use serde::{Deserialize, Serialize};
+
+use sacsim_envs::{EnvKind, REACHER_DEFAULT_SUBSTEPS};
+
+use crate::SacError;
+
+/// Which SAC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// Twin Q critics with Polyak targets and automatic temperature (Haarnoja et al. 2018b).
+    Sac,
+    /// The original formulation with a state-value network and its Polyak target
+    /// (Haarnoja et al. 2018a).
+    SacV,
+}
+
+impl Variant {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Sac => "sac",
+            Variant::SacV => "sac-v",
+        }
+    }
+}
+
+impl std::str::FromStr for Variant {
+    type Err = SacError;
+    fn from_str(s: &str) -> Result<Self, SacError> {
+        match s {
+            "sac" => Ok(Variant::Sac),
+            "sac-v" | "sacv" => Ok(Variant::SacV),
+            _ => Err(SacError::Config {
+                key: "variant".into(),
+                message: format!("'{s}' is not a variant: expected sac or sac-v"),
+            }),
+        }
+    }
+}
+
+/// Every hyperparameter of a training run. Defaults follow Stable-Baselines3 where SB3 and
+/// CleanRL agree; where they differ the field says which it follows. Per-environment presets
+/// come from [`SacConfig::preset`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SacConfig {
+    /// Environment to train on.
+    pub env: EnvKind,
+    /// Algorithm variant. Default `sac`.
+    pub variant: Variant,
+    /// Seed of every random source (networks, noise, minibatches, env copies). Default 0.
+    pub seed: u64,
+    /// Environment steps (transitions, summed over copies) to train for.
+    pub total_steps: u64,
+    /// Environment copies stepped together. Default 1 (SB3 and CleanRL).
+    pub num_envs: usize,
+    /// Replay capacity in transitions. Default 1,000,000.
+    pub buffer_size: usize,
+    /// Minibatch size. Default 256.
+    pub batch_size: usize,
+    /// Discount. Default 0.99.
+    pub gamma: f64,
+    /// Polyak coefficient of the target networks. Default 0.005.
+    pub tau: f64,
+    /// Environment steps of uniform random actions before learning starts. SB3 uses 100,
+    /// CleanRL 5,000; the presets choose.
+    pub learning_starts: u64,
+    /// Actor learning rate. Default 3e-4.
+    pub actor_lr: f64,
+    /// Critic (and value network) learning rate. Default 3e-4 (SB3; CleanRL uses 1e-3).
+    pub critic_lr: f64,
+    /// Temperature learning rate. Default 3e-4 (SB3; CleanRL uses the critic's 1e-3).
+    pub alpha_lr: f64,
+    /// Adam beta1. Default 0.9.
+    pub adam_beta1: f64,
+    /// Adam beta2. Default 0.999.
+    pub adam_beta2: f64,
+    /// Adam epsilon. Default 1e-8.
+    pub adam_eps: f64,
+    /// Hidden layer widths of every network. Default `[256, 256]`.
+    pub hidden: Vec<usize>,
+    /// Gradient updates per environment step (update-to-data ratio). Default 1.
+    pub updates_per_step: f64,
+    /// Actor (and temperature) update every this many critic updates. Default 1 (SB3;
+    /// CleanRL uses 2).
+    pub policy_frequency: u64,
+    /// Polyak update every this many critic updates. Default 1.
+    pub target_update_interval: u64,
+    /// Learn the temperature toward `target_entropy`; else keep `alpha` fixed. Default true.
+    pub autotune: bool,
+    /// Initial (or fixed) temperature. Default 1.0 (SB3's and CleanRL's `log_alpha = 0`).
+    pub alpha: f64,
+    /// Entropy target of the automatic temperature. Default `-dim(A)`.
+    pub target_entropy: f64,
+    /// Lower clamp of the policy's log standard deviation. Default -5 (CleanRL; SB3 uses -20).
+    pub log_std_min: f64,
+    /// Upper clamp. Default 2.
+    pub log_std_max: f64,
+    /// Reward scale of the value-network variant's Q target. Default 1.
+    pub reward_scale: f64,
+    /// Evaluate every this many environment steps (0: never). Default 5,000.
+    pub eval_interval: u64,
+    /// Episodes per evaluation, with the deterministic policy. Default 10.
+    pub eval_episodes: usize,
+    /// Report metrics every this many environment steps. Default 1,000.
+    pub log_interval: u64,
+    /// Save a checkpoint every this many environment steps (0: only at the end). Default 10,000.
+    pub checkpoint_interval: u64,
+    /// Keep the replay buffer in checkpoints (needed for a bit-identical resume). Default true.
+    pub save_replay: bool,
+    /// Reacher solver substeps per 0.02 s step. Default 6.
+    pub reacher_substeps: usize,
+}
+
+impl SacConfig {
+    /// The preset for an environment.
+    ///
+    /// - Pendulum: 128x128 networks, learning rates 1e-3, 2,000 random steps, 20,000 steps in
+    ///   all (SB3 zoo uses 256x256, lr 1e-3, 20,000 steps).
+    /// - Reacher: 256x256 networks, learning rates 3e-4, 5,000 random steps, 200,000 steps.
+    pub fn preset(env: EnvKind) -> Self {
+        let base = SacConfig {
+            env,
+            variant: Variant::Sac,
+            seed: 0,
+            total_steps: 1_000_000,
+            num_envs: 1,
+            buffer_size: 1_000_000,
+            batch_size: 256,
+            gamma: 0.99,
+            tau: 0.005,
+            learning_starts: 5_000,
+            actor_lr: 3e-4,
+            critic_lr: 3e-4,
+            alpha_lr: 3e-4,
+            adam_beta1: 0.9,
+            adam_beta2: 0.999,
+            adam_eps: 1e-8,
+            hidden: vec![256, 256],
+            updates_per_step: 1.0,
+            policy_frequency: 1,
+            target_update_interval: 1,
+            autotune: true,
+            alpha: 1.0,
+            target_entropy: -1.0,
+            log_std_min: -5.0,
+            log_std_max: 2.0,
+            reward_scale: 1.0,
+            eval_interval: 5_000,
+            eval_episodes: 10,
+            log_interval: 1_000,
+            checkpoint_interval: 10_000,
+            save_replay: true,
+            reacher_substeps: REACHER_DEFAULT_SUBSTEPS,
+        };
+        match env {
+            EnvKind::Pendulum => SacConfig {
+                total_steps: 20_000,
+                learning_starts: 2_000,
+                hidden: vec![128, 128],
+                actor_lr: 1e-3,
+                critic_lr: 1e-3,
+                alpha_lr: 1e-3,
+                target_entropy: -1.0,
+                eval_interval: 1_000,
+                log_interval: 500,
+                checkpoint_interval: 5_000,
+                ..base
+            },
+            EnvKind::Reacher => SacConfig {
+                total_steps: 200_000,
+                learning_starts: 5_000,
+                target_entropy: -2.0,
+                eval_interval: 10_000,
+                ..base
+            },
+        }
+    }
+
+    /// Applies one `key=value` override, parsing the value as the key's type.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), SacError> {
+        let err = |message: String| SacError::Config {
+            key: key.to_string(),
+            message,
+        };
+        let mut table = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
+        let map = table.as_table_mut().expect("config serialises to a table");
+        let old = map.get(key).ok_or_else(|| {
+            let mut keys: Vec<&String> = map.keys().collect();
+            keys.sort();
+            err(format!(
+                "unknown config key (expected one of: {})",
+                keys.iter()
+                    .map(|k| k.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
+        let new = match old {
+            toml::Value::String(_) => toml::Value::String(value.to_string()),
+            toml::Value::Integer(_) => toml::Value::Integer(
+                value
+                    .parse()
+                    .map_err(|_| err(format!("'{value}' is not a whole number")))?,
+            ),
+            toml::Value::Float(_) => toml::Value::Float(
+                value
+                    .parse()
+                    .map_err(|_| err(format!("'{value}' is not a number")))?,
+            ),
+            toml::Value::Boolean(_) => toml::Value::Boolean(
+                value
+                    .parse()
+                    .map_err(|_| err(format!("'{value}' is not true or false")))?,
+            ),
+            toml::Value::Array(_) => {
+                let parsed: Result<Vec<toml::Value>, _> = value
+                    .trim_matches(|c| c == '[' || c == ']')
+                    .split(',')
+                    .map(|s| s.trim().parse::<i64>().map(toml::Value::Integer))
+                    .collect();
+                toml::Value::Array(parsed.map_err(|_| {
+                    err(format!(
+                        "'{value}' is not a list of whole numbers like 256,256"
+                    ))
+                })?)
+            }
+            other => return Err(err(format!("cannot override a {}", other.type_str()))),
+        };
+        map.insert(key.to_string(), new);
+        *self = table
+            .try_into()
+            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        Ok(())
+    }
+
+    /// Parses a TOML config file's text over this config: keys it names replace these values.
+    pub fn merge_toml(&mut self, text: &str, source: &str) -> Result<(), SacError> {
+        let overrides: toml::Table = toml::from_str(text).map_err(|e| SacError::Config {
+            key: source.to_string(),
+            message: e.to_string(),
+        })?;
+        let mut table = toml::Value::try_from(&*self).map_err(|e| SacError::Config {
+            key: source.to_string(),
+            message: e.to_string(),
+        })?;
+        let map = table.as_table_mut().expect("config serialises to a table");
+        for (k, v) in overrides {
+            if !map.contains_key(&k) {
+                return Err(SacError::Config {
+                    key: k,
+                    message: format!("unknown config key in {source}"),
+                });
+            }
+            map.insert(k, v);
+        }
+        *self = table
+            .try_into()
+            .map_err(|e: toml::de::Error| SacError::Config {
+                key: source.to_string(),
+                message: e.message().to_string(),
+            })?;
+        Ok(())
+    }
+
+    /// The config as TOML, every value written out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("config serialises")
+    }
+
+    /// Checks every value's range; the error names the key and what was expected.
+    pub fn validate(&self) -> Result<(), SacError> {
+        let bad = |key: &str, message: String| {
+            Err(SacError::Config {
+                key: key.to_string(),
+                message,
+            })
+        };
+        let positive = [
+            ("actor_lr", self.actor_lr),
+            ("critic_lr", self.critic_lr),
+            ("alpha_lr", self.alpha_lr),
+            ("adam_eps", self.adam_eps),
+            ("reward_scale", self.reward_scale),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(k, format!("is {v}: expected a positive number"));
+            }
+        }
+        for (k, v) in [
+            ("gamma", self.gamma),
+            ("adam_beta1", self.adam_beta1),
+            ("adam_beta2", self.adam_beta2),
+        ] {
+            if !(0.0..1.0).contains(&v) {
+                return bad(k, format!("is {v}: expected a number in [0, 1)"));
+            }
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return bad(
+                "tau",
+                format!("is {}: expected a number in (0, 1]", self.tau),
+            );
+        }
+        if self.num_envs == 0 {
+            return bad("num_envs", "is 0: expected at least 1".into());
+        }
+        if self.batch_size == 0 {
+            return bad("batch_size", "is 0: expected at least 1".into());
+        }
+        if self.buffer_size == 0 {
+            return bad("buffer_size", "is 0: expected at least 1".into());
+        }
+        if self.batch_size > self.buffer_size {
+            return bad(
+                "batch_size",
+                format!(
+                    "is {}, larger than buffer_size {}: expected at most the buffer size",
+                    self.batch_size, self.buffer_size
+                ),
+            );
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad(
+                "hidden",
+                format!("is {:?}: expected one or more positive widths", self.hidden),
+            );
+        }
+        if !(self.updates_per_step.is_finite() && self.updates_per_step >= 0.0) {
+            return bad(
+                "updates_per_step",
+                format!("is {}: expected a number >= 0", self.updates_per_step),
+            );
+        }
+        if self.policy_frequency == 0 || self.target_update_interval == 0 {
+            return bad(
+                "policy_frequency",
+                "policy_frequency and target_update_interval must be at least 1".into(),
+            );
+        }
+        if !(self.alpha.is_finite() && self.alpha > 0.0) {
+            return bad(
+                "alpha",
+                format!("is {}: expected a positive number", self.alpha),
+            );
+        }
+        if !self.target_entropy.is_finite() {
+            return bad("target_entropy", "expected a finite number".into());
+        }
+        if !(self.log_std_min < self.log_std_max) {
+            return bad(
+                "log_std_min",
+                format!(
+                    "is {} with log_std_max {}: expected min < max",
+                    self.log_std_min, self.log_std_max
+                ),
+            );
+        }
+        if self.eval_episodes == 0 && self.eval_interval > 0 {
+            return bad("eval_episodes", "is 0: expected at least 1".into());
+        }
+        if self.log_interval == 0 {
+            return bad("log_interval", "is 0: expected at least 1".into());
+        }
+        if self.reacher_substeps == 0 {
+            return bad("reacher_substeps", "is 0: expected at least 1".into());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,36 @@
+/// Errors of the trainer crate.
+#[derive(Debug, thiserror::Error)]
+pub enum SacError {
+    /// A config key or value is bad.
+    #[error("config '{key}': {message}")]
+    Config {
+        /// The key (or the file, for a file-level error).
+        key: String,
+        /// What was expected.
+        message: String,
+    },
+    /// A transition holds NaN or an infinity (or has the wrong shape).
+    #[error("rejected transition: {0}")]
+    NonFiniteTransition(String),
+    /// Training produced a non-finite loss or parameter.
+    #[error("training diverged at update {update} (env step {step}): {quantity} is not finite")]
+    Diverged {
+        /// Env step.
+        step: u64,
+        /// Gradient update.
+        update: u64,
+        /// What went non-finite.
+        quantity: String,
+    },
+    /// The environment refused something.
+    #[error(transparent)]
+    Env(#[from] sacsim_envs::EnvError),
+    /// A checkpoint could not be written or read.
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}

@@ -1,0 +1,185 @@
+use crate::{SacError, SimRng};
+
+/// One minibatch, as flat row-major columns. Preallocated and refilled by
+/// [`ReplayBuffer::sample_into`].
+#[derive(Debug, Clone)]
+pub struct Batch {
+    /// Rows.
+    pub size: usize,
+    /// `size x obs_dim`.
+    pub obs: Vec<f32>,
+    /// `size x act_dim`, in the policy's `[-1, 1]` space.
+    pub action: Vec<f32>,
+    /// `size`.
+    pub reward: Vec<f32>,
+    /// `size x obs_dim`: the true final observation where the episode ended.
+    pub next_obs: Vec<f32>,
+    /// `size`: 1 where the transition ended in a terminal state (no bootstrap), else 0.
+    pub terminated: Vec<f32>,
+}
+
+impl Batch {
+    /// Buffers for `size` rows.
+    pub fn new(size: usize, obs_dim: usize, act_dim: usize) -> Self {
+        Batch {
+            size,
+            obs: vec![0.0; size * obs_dim],
+            action: vec![0.0; size * act_dim],
+            reward: vec![0.0; size],
+            next_obs: vec![0.0; size * obs_dim],
+            terminated: vec![0.0; size],
+        }
+    }
+}
+
+/// A ring buffer of transitions in flat preallocated columns, sampled uniformly.
+///
+/// Only `terminated` is stored: a truncated transition keeps its true final observation as
+/// `next_obs` and bootstraps from it like any other non-terminal one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayBuffer {
+    capacity: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    len: usize,
+    next: usize,
+    /// `capacity x obs_dim`.
+    pub(crate) obs: Vec<f32>,
+    pub(crate) action: Vec<f32>,
+    pub(crate) reward: Vec<f32>,
+    pub(crate) next_obs: Vec<f32>,
+    pub(crate) terminated: Vec<f32>,
+}
+
+impl ReplayBuffer {
+    /// An empty buffer of `capacity` transitions.
+    pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
+        ReplayBuffer {
+            capacity,
+            obs_dim,
+            act_dim,
+            len: 0,
+            next: 0,
+            obs: vec![0.0; capacity * obs_dim],
+            action: vec![0.0; capacity * act_dim],
+            reward: vec![0.0; capacity],
+            next_obs: vec![0.0; capacity * obs_dim],
+            terminated: vec![0.0; capacity],
+        }
+    }
+
+    /// Transitions held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Capacity.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Where the next transition goes.
+    pub fn cursor(&self) -> usize {
+        self.next
+    }
+
+    /// Observation dimension.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Action dimension.
+    pub fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// Adds one transition, overwriting the oldest when full. Non-finite values are rejected
+    /// and nothing is stored.
+    pub fn add(
+        &mut self,
+        obs: &[f64],
+        action: &[f32],
+        reward: f64,
+        next_obs: &[f64],
+        terminated: bool,
+    ) -> Result<(), SacError> {
+        let bad = |what: &str| SacError::NonFiniteTransition(format!("{what} is not finite"));
+        if obs.len() != self.obs_dim
+            || next_obs.len() != self.obs_dim
+            || action.len() != self.act_dim
+        {
+            return Err(SacError::NonFiniteTransition(format!(
+                "transition of shape obs {} / action {} / next_obs {}: expected {} / {} / {}",
+                obs.len(),
+                action.len(),
+                next_obs.len(),
+                self.obs_dim,
+                self.act_dim,
+                self.obs_dim
+            )));
+        }
+        if !obs.iter().all(|v| v.is_finite()) {
+            return Err(bad("obs"));
+        }
+        if !next_obs.iter().all(|v| v.is_finite()) {
+            return Err(bad("next_obs"));
+        }
+        if !action.iter().all(|v| v.is_finite()) {
+            return Err(bad("action"));
+        }
+        if !reward.is_finite() {
+            return Err(bad("reward"));
+        }
+        let i = self.next;
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        for (d, s) in self.obs[i * od..(i + 1) * od].iter_mut().zip(obs) {
+            *d = *s as f32;
+        }
+        for (d, s) in self.next_obs[i * od..(i + 1) * od].iter_mut().zip(next_obs) {
+            *d = *s as f32;
+        }
+        self.action[i * ad..(i + 1) * ad].copy_from_slice(action);
+        self.reward[i] = reward as f32;
+        self.terminated[i] = if terminated { 1.0 } else { 0.0 };
+        self.next = (self.next + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+        Ok(())
+    }
+
+    /// Fills `batch` with `batch.size` transitions drawn uniformly (with replacement).
+    pub fn sample_into(&self, batch: &mut Batch, rng: &mut SimRng) {
+        assert!(self.len > 0, "sampling from an empty replay buffer");
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        for r in 0..batch.size {
+            // Multiply-shift: an unbiased-enough uniform index from one 64-bit draw.
+            let i = ((rand::Rng::next_u64(rng) as u128 * self.len as u128) >> 64) as usize;
+            batch.obs[r * od..(r + 1) * od].copy_from_slice(&self.obs[i * od..(i + 1) * od]);
+            batch.next_obs[r * od..(r + 1) * od]
+                .copy_from_slice(&self.next_obs[i * od..(i + 1) * od]);
+            batch.action[r * ad..(r + 1) * ad].copy_from_slice(&self.action[i * ad..(i + 1) * ad]);
+            batch.reward[r] = self.reward[i];
+            batch.terminated[r] = self.terminated[i];
+        }
+    }
+
+    /// Row `i`'s observation.
+    pub fn obs_rows(&self, i: usize) -> Vec<f32> {
+        self.obs[i * self.obs_dim..(i + 1) * self.obs_dim].to_vec()
+    }
+
+    /// Row `i`'s next observation.
+    pub fn next_obs_rows(&self, i: usize) -> Vec<f32> {
+        self.next_obs[i * self.obs_dim..(i + 1) * self.obs_dim].to_vec()
+    }
+
+    /// Restores length and cursor after loading columns (checkpoint).
+    pub(crate) fn set_fill(&mut self, len: usize, next: usize) {
+        self.len = len.min(self.capacity);
+        self.next = next % self.capacity.max(1);
+    }
+}

@@ -1,0 +1,527 @@
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::time::Instant;
+
+use sacsim_envs::{Env, EnvOptions, ReacherOptions, VecEnv, WorkerPool, derive_seed, make_envs};
+
+use crate::{Agent, Batch, ReplayBuffer, SacConfig, SacError, UpdateStats};
+
+/// Builds one environment copy (time limit included).
+pub type EnvFactory = dyn Fn() -> Result<Box<dyn Env>, sacsim_envs::EnvError>;
+
+/// One row of training metrics, reported every `log_interval` environment steps.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+pub struct LogRow {
+    /// Environment steps so far.
+    pub step: u64,
+    /// Gradient updates so far.
+    pub updates: u64,
+    /// Episodes finished so far.
+    pub episodes: u64,
+    /// Seconds since this process started training.
+    pub wall_time: f64,
+    /// Mean return of the episodes finished since the last row (NaN if none).
+    pub episode_return: f64,
+    /// Mean length of those episodes (NaN if none).
+    pub episode_length: f64,
+    /// Mean return of the latest evaluation (NaN before the first).
+    pub eval_return: f64,
+    /// Mean critic loss over the updates since the last row.
+    pub critic_loss: f64,
+    /// Mean actor loss.
+    pub actor_loss: f64,
+    /// Mean temperature loss.
+    pub alpha_loss: f64,
+    /// Mean value-network loss (value variant).
+    pub value_loss: f64,
+    /// Temperature at the end of the interval.
+    pub alpha: f64,
+    /// Mean policy entropy estimate.
+    pub entropy: f64,
+    /// Mean Q value on the minibatches.
+    pub q_mean: f64,
+    /// Environment steps per second over the interval.
+    pub env_steps_per_sec: f64,
+    /// Gradient updates per second over the interval.
+    pub updates_per_sec: f64,
+}
+
+/// The outcome of a deterministic evaluation.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EvalResult {
+    /// Environment steps when it ran.
+    pub step: u64,
+    /// Return of each episode.
+    pub returns: Vec<f64>,
+    /// Length of each episode.
+    pub lengths: Vec<usize>,
+    /// Names of the reward terms.
+    pub term_names: Vec<String>,
+    /// Per episode, the sum of each reward term.
+    pub term_sums: Vec<Vec<f64>>,
+}
+
+impl EvalResult {
+    /// Mean return.
+    pub fn mean(&self) -> f64 {
+        self.returns.iter().sum::<f64>() / self.returns.len().max(1) as f64
+    }
+
+    /// Population standard deviation of the returns.
+    pub fn std(&self) -> f64 {
+        let m = self.mean();
+        (self.returns.iter().map(|r| (r - m).powi(2)).sum::<f64>()
+            / self.returns.len().max(1) as f64)
+            .sqrt()
+    }
+
+    /// Mean over episodes of the sum of the named reward term.
+    pub fn term_mean(&self, name: &str) -> Option<f64> {
+        let k = self.term_names.iter().position(|n| n == name)?;
+        Some(self.term_sums.iter().map(|t| t[k]).sum::<f64>() / self.term_sums.len().max(1) as f64)
+    }
+}
+
+/// What the trainer reports. Every method has a default that ignores the report.
+pub trait Callback {
+    /// The environment-space actions of one vectorised step (`num_envs x act_dim`), taken at
+    /// environment step `step`.
+    fn on_actions(&mut self, _step: u64, _actions: &[f64]) {}
+    /// An episode finished.
+    fn on_episode(&mut self, _step: u64, _episode_return: f64, _length: usize) {}
+    /// A metrics row; `Break` stops training after this step.
+    fn on_log(&mut self, _row: &LogRow) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+    /// An evaluation finished; `Break` stops training after this step.
+    fn on_eval(&mut self, _result: &EvalResult) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+}
+
+impl Callback for () {}
+
+#[derive(Debug, Default, Clone)]
+struct Accumulator {
+    updates: u64,
+    stats: [f64; 6],
+    actor_updates: u64,
+    actor: [f64; 3],
+    episodes: u64,
+    returns: f64,
+    lengths: f64,
+    env_steps: u64,
+    since: Option<Instant>,
+    updates_at_start: u64,
+}
+
+impl Accumulator {
+    fn add(&mut self, s: &UpdateStats, actor_updated: bool) {
+        self.updates += 1;
+        for (a, v) in
+            self.stats
+                .iter_mut()
+                .zip([s.critic_loss, s.value_loss, s.q_mean, s.alpha, 0.0, 0.0])
+        {
+            *a += v as f64;
+        }
+        if actor_updated {
+            self.actor_updates += 1;
+            for (a, v) in self
+                .actor
+                .iter_mut()
+                .zip([s.actor_loss, s.alpha_loss, s.entropy])
+            {
+                *a += v as f64;
+            }
+        }
+    }
+}
+
+/// Whether a counter moving from `before` to `after` crossed a multiple of `interval`.
+fn crossed(before: u64, after: u64, interval: u64) -> bool {
+    interval > 0 && before / interval != after / interval
+}
+
+/// The training loop: a [`VecEnv`] of `num_envs` copies, the replay buffer, the [`Agent`], and
+/// separate copies for evaluation.
+///
+/// [`Trainer::run`] advances to a step count and reports through a [`Callback`]; the caller
+/// decides when to save checkpoints ([`Trainer::save_checkpoint`]).
+pub struct Trainer {
+    pub(crate) config: SacConfig,
+    pub(crate) agent: Agent,
+    pub(crate) buffer: ReplayBuffer,
+    pub(crate) venv: VecEnv,
+    eval_venv: VecEnv,
+    batch: Batch,
+    pub(crate) env_steps: u64,
+    pub(crate) episodes: u64,
+    pub(crate) updates_owed: f64,
+    pub(crate) last_eval: Option<f64>,
+    /// Set when training diverged: the state is no longer worth saving.
+    pub(crate) diverged: Option<String>,
+    acc: Accumulator,
+    started: Instant,
+    obs_prev: Vec<f64>,
+    action_norm: Vec<f32>,
+    action_env: Vec<f64>,
+    low: Vec<f64>,
+    high: Vec<f64>,
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer")
+            .field("env", &self.config.env)
+            .field("env_steps", &self.env_steps)
+            .field("agent", &self.agent)
+            .finish()
+    }
+}
+
+impl Trainer {
+    /// A trainer on the config's built-in environment, using `threads` threads.
+    pub fn new(config: SacConfig, threads: usize) -> Result<Self, SacError> {
+        let options = EnvOptions {
+            reacher: ReacherOptions {
+                substeps: config.reacher_substeps,
+            },
+        };
+        let kind = config.env;
+        Self::with_factory(config, threads, &move || {
+            sacsim_envs::make_env(kind, &options)
+        })
+    }
+
+    /// A trainer on environments from `factory` (e.g. a custom or toy environment).
+    pub fn with_factory(
+        config: SacConfig,
+        threads: usize,
+        factory: &EnvFactory,
+    ) -> Result<Self, SacError> {
+        config.validate()?;
+        let pool = Arc::new(WorkerPool::new(threads.max(1)));
+        let envs = (0..config.num_envs)
+            .map(|_| factory())
+            .collect::<Result<Vec<_>, _>>()?;
+        let eval_envs = (0..config.eval_episodes.max(1))
+            .map(|_| factory())
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut venv = VecEnv::with_pool(envs, Arc::clone(&pool))?;
+        let eval_venv = VecEnv::with_pool(eval_envs, Arc::clone(&pool))?;
+        let (od, ad) = (venv.obs_dim(), venv.act_dim());
+        let space = venv.env(0).action_space().clone();
+        venv.reset(derive_seed(config.seed, 0));
+        let agent = Agent::new(&config, od, ad, pool);
+        let n = config.num_envs;
+        Ok(Trainer {
+            buffer: ReplayBuffer::new(config.buffer_size, od, ad),
+            batch: Batch::new(config.batch_size, od, ad),
+            agent,
+            venv,
+            eval_venv,
+            env_steps: 0,
+            episodes: 0,
+            updates_owed: 0.0,
+            last_eval: None,
+            diverged: None,
+            acc: Accumulator::default(),
+            started: Instant::now(),
+            obs_prev: vec![0.0; n * od],
+            action_norm: vec![0.0; n * ad],
+            action_env: vec![0.0; n * ad],
+            low: space.low,
+            high: space.high,
+            config,
+        })
+    }
+
+    /// The config.
+    pub fn config(&self) -> &SacConfig {
+        &self.config
+    }
+
+    /// Sets the step budget (e.g. to extend a resumed run).
+    pub fn set_total_steps(&mut self, steps: u64) {
+        self.config.total_steps = steps;
+    }
+
+    /// The learner.
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    /// The learner, mutably (to act with it).
+    pub fn agent_mut(&mut self) -> &mut Agent {
+        &mut self.agent
+    }
+
+    /// The replay buffer.
+    pub fn buffer(&self) -> &ReplayBuffer {
+        &self.buffer
+    }
+
+    /// Environment steps taken.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    /// Whether the step budget is used up.
+    pub fn finished(&self) -> bool {
+        self.env_steps >= self.config.total_steps
+    }
+
+    /// Maps policy actions in `[-1, 1]` to the environment's bounds.
+    fn scale_actions(&mut self) {
+        let ad = self.low.len();
+        for (k, (e, a)) in self
+            .action_env
+            .iter_mut()
+            .zip(&self.action_norm)
+            .enumerate()
+        {
+            let j = k % ad;
+            *e = self.low[j] + (*a as f64 + 1.0) * 0.5 * (self.high[j] - self.low[j]);
+        }
+    }
+
+    /// One vectorised step, its transitions stored, and the updates it pays for.
+    fn step(&mut self, cb: &mut dyn Callback) -> Result<(), SacError> {
+        let n = self.venv.num_envs();
+        let (od, ad) = (self.venv.obs_dim(), self.venv.act_dim());
+        if self.env_steps < self.config.learning_starts {
+            self.agent.random_actions(&mut self.action_norm);
+        } else {
+            self.agent
+                .act(self.venv.obs(), n, false, &mut self.action_norm);
+        }
+        self.scale_actions();
+        cb.on_actions(self.env_steps, &self.action_env);
+        self.obs_prev.copy_from_slice(self.venv.obs());
+        self.venv.step(&self.action_env)?;
+        for i in 0..n {
+            self.buffer.add(
+                &self.obs_prev[i * od..(i + 1) * od],
+                &self.action_norm[i * ad..(i + 1) * ad],
+                self.venv.rewards()[i],
+                self.venv.next_obs(i),
+                self.venv.terminated()[i],
+            )?;
+            if let Some((ret, len)) = self.venv.ended_episode(i) {
+                self.episodes += 1;
+                self.acc.episodes += 1;
+                self.acc.returns += ret;
+                self.acc.lengths += len as f64;
+                cb.on_episode(self.env_steps + i as u64 + 1, ret, len);
+            }
+        }
+        self.env_steps += n as u64;
+        self.acc.env_steps += n as u64;
+        if self.env_steps >= self.config.learning_starts {
+            self.updates_owed += n as f64 * self.config.updates_per_step;
+            while self.updates_owed >= 1.0 {
+                self.updates_owed -= 1.0;
+                self.buffer
+                    .sample_into(&mut self.batch, &mut self.agent.rng);
+                let actor_updated = self.agent.updates() % self.config.policy_frequency == 0;
+                let stats = self.agent.update(&self.batch);
+                self.check_finite(&stats)?;
+                self.acc.add(&stats, actor_updated);
+            }
+        }
+        Ok(())
+    }
+
+    fn check_finite(&self, s: &UpdateStats) -> Result<(), SacError> {
+        let named = [
+            ("critic loss", s.critic_loss),
+            ("actor loss", s.actor_loss),
+            ("temperature loss", s.alpha_loss),
+            ("value loss", s.value_loss),
+            ("alpha", s.alpha),
+            ("Q value", s.q_mean),
+        ];
+        if let Some((name, _)) = named.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(SacError::Diverged {
+                step: self.env_steps,
+                update: self.agent.updates(),
+                quantity: name.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Checks every network parameter; the error names the first non-finite network.
+    pub fn check_parameters(&self) -> Result<(), SacError> {
+        match self.agent.first_non_finite_network() {
+            Some(name) => Err(SacError::Diverged {
+                step: self.env_steps,
+                update: self.agent.updates(),
+                quantity: format!("a parameter of {name}"),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn log_row(&mut self) -> LogRow {
+        let a = std::mem::take(&mut self.acc);
+        let now = Instant::now();
+        let secs = a
+            .since
+            .map_or(now - self.started, |t| now - t)
+            .as_secs_f64()
+            .max(1e-9);
+        let per = |x: f64, n: u64| if n > 0 { x / n as f64 } else { f64::NAN };
+        self.acc.since = Some(now);
+        self.acc.updates_at_start = self.agent.updates();
+        LogRow {
+            step: self.env_steps,
+            updates: self.agent.updates(),
+            episodes: self.episodes,
+            wall_time: (now - self.started).as_secs_f64(),
+            episode_return: per(a.returns, a.episodes),
+            episode_length: per(a.lengths, a.episodes),
+            eval_return: self.last_eval.unwrap_or(f64::NAN),
+            critic_loss: per(a.stats[0], a.updates),
+            value_loss: per(a.stats[1], a.updates),
+            q_mean: per(a.stats[2], a.updates),
+            alpha: self.agent.alpha() as f64,
+            actor_loss: per(a.actor[0], a.actor_updates),
+            alpha_loss: per(a.actor[1], a.actor_updates),
+            entropy: per(a.actor[2], a.actor_updates),
+            env_steps_per_sec: a.env_steps as f64 / secs,
+            updates_per_sec: a.updates as f64 / secs,
+        }
+    }
+
+    /// Trains until `until` environment steps (capped at the budget) or until the callback
+    /// breaks. Returns `true` if it stopped early at the callback's request.
+    pub fn run(&mut self, until: u64, cb: &mut dyn Callback) -> Result<bool, SacError> {
+        let until = until.min(self.config.total_steps);
+        if self.acc.since.is_none() {
+            self.acc.since = Some(Instant::now());
+        }
+        if let Some(d) = &self.diverged {
+            return Err(SacError::Checkpoint {
+                path: std::path::PathBuf::new(),
+                message: format!(
+                    "training already diverged ({d}); resume from the last checkpoint"
+                ),
+            });
+        }
+        while self.env_steps < until {
+            let before = self.env_steps;
+            if let Err(e) = self.step(cb) {
+                if matches!(e, SacError::Diverged { .. }) {
+                    self.diverged = Some(e.to_string());
+                }
+                return Err(e);
+            }
+            let mut stop = false;
+            if crossed(before, self.env_steps, self.config.eval_interval) {
+                let result = self.evaluate(self.config.eval_episodes);
+                self.last_eval = Some(result.mean());
+                stop |= cb.on_eval(&result).is_break();
+            }
+            if crossed(before, self.env_steps, self.config.log_interval) {
+                if let Err(e) = self.check_parameters() {
+                    self.diverged = Some(e.to_string());
+                    return Err(e);
+                }
+                let row = self.log_row();
+                stop |= cb.on_log(&row).is_break();
+            }
+            if stop {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// Runs `episodes` episodes (at most the number of evaluation copies) with the
+    /// deterministic policy on the evaluation copies, from the same start states every time.
+    pub fn evaluate(&mut self, episodes: usize) -> EvalResult {
+        evaluate_policy(
+            &mut self.agent,
+            &mut self.eval_venv,
+            episodes,
+            derive_seed(self.config.seed, 2 << 32),
+            self.env_steps,
+            &self.low,
+            &self.high,
+        )
+    }
+}
+
+/// Deterministic evaluation of `agent` on the first `episodes` copies of `venv`, reset with
+/// `seed`; each copy's first episode counts.
+pub fn evaluate_policy(
+    agent: &mut Agent,
+    venv: &mut VecEnv,
+    episodes: usize,
+    seed: u64,
+    step: u64,
+    low: &[f64],
+    high: &[f64],
+) -> EvalResult {
+    let n = venv.num_envs();
+    let ad = venv.act_dim();
+    let term_names: Vec<String> = venv
+        .env(0)
+        .reward_terms()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let nt = term_names.len();
+    venv.reset(seed);
+    let mut done = vec![false; n];
+    let mut returns = vec![0.0; n];
+    let mut lengths = vec![0usize; n];
+    let mut terms = vec![vec![0.0; nt]; n];
+    let mut action = vec![0.0f32; n * ad];
+    let mut env_action = vec![0.0f64; n * ad];
+    while done.iter().take(episodes).any(|d| !d) {
+        agent.act(venv.obs(), n, true, &mut action);
+        for (k, (e, a)) in env_action.iter_mut().zip(&action).enumerate() {
+            let j = k % ad;
+            *e = low[j] + (*a as f64 + 1.0) * 0.5 * (high[j] - low[j]);
+        }
+        venv.step(&env_action)
+            .expect("policy actions are finite and of the right size");
+        for i in 0..n {
+            if done[i] {
+                continue;
+            }
+            returns[i] += venv.rewards()[i];
+            lengths[i] += 1;
+            for k in 0..nt {
+                terms[i][k] += venv.reward_terms()[i * nt + k];
+            }
+            if venv.terminated()[i] || venv.truncated()[i] {
+                done[i] = true;
+            }
+        }
+    }
+    let k = episodes.min(n);
+    EvalResult {
+        step,
+        returns: returns[..k].to_vec(),
+        lengths: lengths[..k].to_vec(),
+        term_names,
+        term_sums: terms[..k].to_vec(),
+    }
+}
+
+/// Builds the built-in environments of a config (for evaluation outside a trainer).
+pub fn make_config_envs(
+    config: &SacConfig,
+    num_envs: usize,
+) -> Result<Vec<Box<dyn Env>>, SacError> {
+    let options = EnvOptions {
+        reacher: ReacherOptions {
+            substeps: config.reacher_substeps,
+        },
+    };
+    Ok(make_envs(config.env, &options, num_envs)?)
+}

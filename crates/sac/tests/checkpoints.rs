@@ -1,0 +1,267 @@
+//! Checkpoints: bad ones are refused with a clear error; divergence stops training and leaves
+//! the last good checkpoint intact; truncation bootstraps.
+
+mod common;
+
+use common::*;
+use sacsim_envs::{Env, EnvError, TimeLimit};
+use sacsim_sac::*;
+
+fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("sacsim-ckpt-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn small() -> SacConfig {
+    let mut c = point_config();
+    c.total_steps = 500;
+    c
+}
+
+fn saved(name: &str, c: &SacConfig) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = tempdir(name);
+    let factory = point_factory(1.0);
+    let mut t = Trainer::with_factory(c.clone(), 1, &factory).unwrap();
+    t.run(u64::MAX, &mut ()).unwrap();
+    let ck = t.save_checkpoint(&dir).unwrap();
+    (dir, ck)
+}
+
+fn load_err(ck: &std::path::Path) -> String {
+    let factory = point_factory(1.0);
+    Trainer::load_checkpoint(ck, 1, Some(&factory))
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn checkpoint_files_are_listed_and_loadable() {
+    let (dir, ck) = saved("list", &small());
+    let all = list_checkpoints(&dir);
+    assert_eq!(all.len(), 1);
+    assert_eq!(latest_checkpoint(&dir).unwrap().step, 500);
+    for f in [
+        "model.safetensors",
+        "optimizer.safetensors",
+        "replay.safetensors",
+        "state.json",
+    ] {
+        assert!(ck.join(f).is_file(), "{f}");
+    }
+    // Parameter names follow PyTorch's module naming.
+    let bytes = std::fs::read(ck.join("model.safetensors")).unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let names = st.names();
+    for n in [
+        "actor.fc1.weight",
+        "actor.fc3.bias",
+        "qf1.fc2.weight",
+        "qf2_target.fc1.bias",
+        "log_alpha",
+    ] {
+        assert!(names.contains(&n), "{n} missing from {names:?}");
+    }
+    assert_eq!(st.tensor("actor.fc1.weight").unwrap().shape(), &[32, 4]);
+}
+
+#[test]
+fn truncated_checkpoint_is_refused() {
+    let (_, ck) = saved("trunc", &small());
+    let p = ck.join("model.safetensors");
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    let e = load_err(&ck);
+    assert!(
+        e.contains("model.safetensors") && e.contains("truncated"),
+        "{e}"
+    );
+}
+
+#[test]
+fn corrupted_checkpoint_is_refused() {
+    let (_, ck) = saved("corrupt", &small());
+    let p = ck.join("optimizer.safetensors");
+    let mut bytes = std::fs::read(&p).unwrap();
+    let n = bytes.len();
+    bytes[n - 10] ^= 0xff;
+    std::fs::write(&p, &bytes).unwrap();
+    let e = load_err(&ck);
+    assert!(
+        e.contains("optimizer.safetensors") && e.contains("corrupted"),
+        "{e}"
+    );
+    std::fs::write(ck.join("state.json"), b"{ not json").unwrap();
+    let e = load_err(&ck);
+    assert!(e.contains("state.json"), "{e}");
+    let e = load_err(&ck.join("nope"));
+    assert!(e.contains("nope"), "{e}");
+}
+
+#[test]
+fn mismatched_network_sizes_are_refused() {
+    let (_, a) = saved("mismatch-a", &small());
+    let mut c = small();
+    c.hidden = vec![16, 16];
+    let (_, b) = saved("mismatch-b", &c);
+    // Put the small network's weight files (and their digests) into the big network's checkpoint.
+    let block = |text: &str, file: &str| -> String {
+        let start = text.find(&format!("\"{file}\": {{")).unwrap();
+        let end = start + text[start..].find('}').unwrap() + 1;
+        text[start..end].to_string()
+    };
+    let mut state_a = std::fs::read_to_string(a.join("state.json")).unwrap();
+    let state_b = std::fs::read_to_string(b.join("state.json")).unwrap();
+    for f in ["model.safetensors", "optimizer.safetensors"] {
+        state_a = state_a.replace(&block(&state_a, f), &block(&state_b, f));
+        std::fs::copy(b.join(f), a.join(f)).unwrap();
+    }
+    std::fs::write(a.join("state.json"), state_a).unwrap();
+    let b = a;
+    let e = load_err(&b);
+    assert!(
+        e.contains("expected F32 [32,") || e.contains("expected F32"),
+        "{e}"
+    );
+    assert!(e.contains("another environment or network size"), "{e}");
+}
+
+#[test]
+fn checkpoint_of_another_environment_is_refused() {
+    let (_, ck) = saved("wrong-env", &small());
+    // The same checkpoint loaded against an environment with other dimensions.
+    let other = || -> Result<Box<dyn Env>, EnvError> {
+        Ok(Box::new(TimeLimit::new(sacsim_envs::Pendulum::new(), 200)))
+    };
+    let e = Trainer::load_checkpoint(&ck, 1, Some(&other))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("4-d observations") && e.contains("has 3"), "{e}");
+}
+
+/// A reward so large that the critics overflow: training stops with an error naming the step
+/// and the quantity, and the checkpoint saved before stays loadable.
+#[test]
+fn divergence_stops_training_and_keeps_the_last_checkpoint() {
+    let dir = tempdir("diverge");
+    let mut c = small();
+    c.total_steps = 2_000;
+    c.learning_starts = 200;
+    let factory = point_factory(3e37);
+    let mut t = Trainer::with_factory(c, 1, &factory).unwrap();
+    t.run(100, &mut ()).unwrap();
+    let ck = t.save_checkpoint(&dir).unwrap();
+    let e = t.run(u64::MAX, &mut ()).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, SacError::Diverged { .. }), "{msg}");
+    assert!(
+        msg.contains("diverged at update") && msg.contains("env step"),
+        "{msg}"
+    );
+    // The divergence guard refuses to save the broken state...
+    assert!(t.save_checkpoint(&dir).is_err());
+    assert_eq!(latest_checkpoint(&dir).unwrap().path, ck);
+    // ...and the last good checkpoint loads.
+    let again = Trainer::load_checkpoint(&ck, 1, Some(&factory)).unwrap();
+    assert_eq!(again.env_steps(), 100);
+}
+
+/// A time-limit truncation is stored with `terminated = 0` and the true final observation as
+/// `next_obs`, so its target keeps the discounted next value.
+#[test]
+fn truncated_transition_is_stored_for_bootstrapping() {
+    let mut c = small();
+    c.num_envs = 1;
+    c.total_steps = POINT_EPISODE as u64;
+    c.learning_starts = 1_000;
+    let factory = point_factory(1.0);
+    let mut t = Trainer::with_factory(c, 1, &factory).unwrap();
+    t.run(u64::MAX, &mut ()).unwrap();
+    let b = t.buffer();
+    assert_eq!(b.len(), POINT_EPISODE);
+    let mut batch = Batch::new(b.len(), 4, 2);
+    // Read every row in order by sampling from a buffer clone with a one-row view.
+    let mut rng = sacsim_envs::rng_from_seed(0);
+    b.sample_into(&mut batch, &mut rng);
+    assert!(batch.terminated.iter().all(|&d| d == 0.0));
+    // The target of a truncated row includes gamma * (soft value of next_obs).
+    let mut y = [0.0f32];
+    losses::soft_q_target(
+        &[-1.0],
+        &[batch.terminated[0]],
+        &[2.0],
+        &[3.0],
+        &[0.5],
+        0.1,
+        0.99,
+        &mut y,
+    );
+    assert!((y[0] - (-1.0 + 0.99 * (2.0 - 0.05))).abs() < 1e-6);
+    // The last transition's next_obs is the episode's final observation, not the reset one:
+    // its position is one action step (at most 0.1 per axis) from the previous one.
+    let last_obs = &b.obs_rows(POINT_EPISODE - 1);
+    let last_next = &b.next_obs_rows(POINT_EPISODE - 1);
+    assert!(
+        (last_obs[0] - last_next[0]).abs() <= 0.1001
+            && (last_obs[1] - last_next[1]).abs() <= 0.1001
+    );
+    // The goal part (goal - pos) is consistent with the same goal.
+    let goal_a = last_obs[0] + last_obs[2];
+    let goal_b = last_next[0] + last_next[2];
+    assert!((goal_a - goal_b).abs() < 1e-5);
+}
+
+#[test]
+fn non_finite_transitions_are_rejected() {
+    let mut b = ReplayBuffer::new(4, 2, 1);
+    assert!(
+        b.add(&[0.0, f64::NAN], &[0.0], 0.0, &[0.0, 0.0], false)
+            .is_err()
+    );
+    assert!(
+        b.add(&[0.0, 0.0], &[f32::INFINITY], 0.0, &[0.0, 0.0], false)
+            .is_err()
+    );
+    let e = b
+        .add(&[0.0, 0.0], &[0.0], f64::NAN, &[0.0, 0.0], false)
+        .unwrap_err();
+    assert!(e.to_string().contains("reward"));
+    assert!(b.is_empty());
+    b.add(&[0.0, 0.0], &[0.5], 1.0, &[1.0, 1.0], true).unwrap();
+    assert_eq!(b.len(), 1);
+}
+
+#[test]
+fn bad_config_values_name_the_key() {
+    let mut c = small();
+    c.critic_lr = -1.0;
+    assert!(c.validate().unwrap_err().to_string().contains("critic_lr"));
+    let mut c = small();
+    c.batch_size = c.buffer_size + 1;
+    assert!(c.validate().unwrap_err().to_string().contains("batch_size"));
+    let mut c = small();
+    c.num_envs = 0;
+    assert!(c.validate().unwrap_err().to_string().contains("num_envs"));
+    let mut c = small();
+    assert!(
+        c.set("no_such_key", "1")
+            .unwrap_err()
+            .to_string()
+            .contains("no_such_key")
+    );
+    assert!(
+        c.set("gamma", "abc")
+            .unwrap_err()
+            .to_string()
+            .contains("gamma")
+    );
+    c.set("hidden", "64,64").unwrap();
+    assert_eq!(c.hidden, vec![64, 64]);
+    c.set("variant", "sac-v").unwrap();
+    assert_eq!(c.variant, Variant::SacV);
+    // Every value round-trips through the TOML the run folder keeps.
+    let mut back = SacConfig::preset(sacsim_envs::EnvKind::Reacher);
+    back.merge_toml(&c.to_toml(), "config.toml").unwrap();
+    assert_eq!(back, c);
+}
