@@ -1,1 +1,38 @@
-fn main() {}
+//! `sacsim`: train, evaluate, replay and benchmark Soft Actor-Critic agents on sacsim's
+//! environments, and inspect URDF robots.
+
+mod bench;
+mod cli;
+mod eval;
+mod plots;
+mod progress;
+mod replay;
+mod rollout;
+mod run_dir;
+mod train;
+mod urdf;
+
+use clap::Parser;
+
+/// Exit code of a training run stopped by Ctrl-C (after its final checkpoint was saved).
+pub const EXIT_INTERRUPTED: i32 = 130;
+
+fn main() {
+    let args = cli::Cli::parse();
+    let result = match args.command {
+        cli::Command::Train(a) => train::run(a),
+        cli::Command::Eval(a) => eval::run(a),
+        cli::Command::Replay(a) => replay::run(a),
+        cli::Command::Rollout(a) => rollout::run(a),
+        cli::Command::Bench(a) => bench::run(a),
+        cli::Command::Urdf(a) => urdf::run(a),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("error: {}", chain.join(": "));
+            std::process::exit(1);
+        }
+    }
+}

@@ -84,6 +84,36 @@ pub(crate) fn matmul(c: &mut [f32], a: Mat, b: Mat, accumulate: bool) {
     }
 }
 
+/// Measured single-thread GEMM throughput on `n x n x n` products (GFLOP/s, best of `repeats`
+/// timings of enough products to take about 50 ms each).
+pub fn gemm_gflops(n: usize, repeats: usize) -> f64 {
+    let a: Vec<f32> = (0..n * n).map(|i| ((i % 7) as f32) * 0.1).collect();
+    let b: Vec<f32> = (0..n * n).map(|i| ((i % 5) as f32) * 0.1).collect();
+    let mut c = vec![0.0f32; n * n];
+    let flops = 2.0 * (n * n * n) as f64;
+    let mut best: f64 = 0.0;
+    let mut reps = 1;
+    loop {
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            matmul(&mut c, Mat::rows(&a, n, n), Mat::rows(&b, n, n), false);
+        }
+        if t.elapsed().as_secs_f64() > 0.05 {
+            break;
+        }
+        reps *= 2;
+    }
+    for _ in 0..repeats.max(1) {
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            matmul(&mut c, Mat::rows(&a, n, n), Mat::rows(&b, n, n), false);
+        }
+        best = best.max(flops * reps as f64 / t.elapsed().as_secs_f64() / 1e9);
+    }
+    std::hint::black_box(&c);
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

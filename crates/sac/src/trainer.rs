@@ -97,6 +97,10 @@ pub trait Callback {
     fn on_eval(&mut self, _result: &EvalResult) -> ControlFlow<()> {
         ControlFlow::Continue(())
     }
+    /// Asked after every vectorised step: `true` stops training there (e.g. on Ctrl-C).
+    fn should_stop(&mut self) -> bool {
+        false
+    }
 }
 
 impl Callback for () {}
@@ -432,7 +436,7 @@ impl Trainer {
                 let row = self.log_row();
                 stop |= cb.on_log(&row).is_break();
             }
-            if stop {
+            if stop || cb.should_stop() {
                 return Ok(true);
             }
         }

@@ -1,0 +1,322 @@
+//! `sacsim bench envs|sac|learn`. Figures are medians over `--repeats` timed runs.
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use sacsim_envs::{EnvKind, EnvOptions, ReacherOptions, VecEnv, WorkerPool, make_env, make_envs};
+use sacsim_sac::{
+    Agent, Batch, Callback, EvalResult, SacConfig, Trainer, evaluate_policy, gemm_gflops,
+    make_config_envs,
+};
+use serde_json::json;
+
+use crate::cli::{BenchArgs, BenchWhat, parse_seeds};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).expect("finite timings"));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Runs `f(iterations)` so that one timed repeat takes at least `min_secs`; returns the median
+/// of `repeats` rates in units per second, where one iteration is `units` units.
+fn rate(repeats: usize, units: f64, min_secs: f64, mut f: impl FnMut(u64)) -> f64 {
+    let mut iters = 1u64;
+    loop {
+        let t = Instant::now();
+        f(iters);
+        if t.elapsed().as_secs_f64() >= min_secs / 4.0 {
+            let per = t.elapsed().as_secs_f64() / iters as f64;
+            iters = ((min_secs / per).ceil() as u64).max(1);
+            break;
+        }
+        iters *= 4;
+    }
+    let rates = (0..repeats.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f(iters);
+            units * iters as f64 / t.elapsed().as_secs_f64()
+        })
+        .collect();
+    median(rates)
+}
+
+fn actions(n: usize, ad: usize, low: &[f64], high: &[f64]) -> Vec<f64> {
+    (0..n * ad)
+        .map(|k| {
+            let j = k % ad;
+            let u = ((k as f64) * 0.618_033_988_7).fract();
+            low[j] + u * (high[j] - low[j])
+        })
+        .collect()
+}
+
+fn bench_envs(args: &BenchArgs) -> Result<()> {
+    let options = EnvOptions {
+        reacher: ReacherOptions {
+            substeps: args
+                .substeps
+                .unwrap_or(sacsim_envs::REACHER_DEFAULT_SUBSTEPS),
+        },
+    };
+    if !args.json {
+        println!(
+            "{:<9} {:>9} {:>8} {:>16}",
+            "env", "num_envs", "threads", "env-steps/s"
+        );
+    }
+    let print = |env: EnvKind, mode: &str, n: usize, threads: usize, sps: f64| {
+        if args.json {
+            println!(
+                "{}",
+                json!({"env": env.name(), "mode": mode, "num_envs": n, "threads": threads, "steps_per_sec": sps})
+            );
+        } else {
+            let label = if mode == "single" {
+                "single".to_string()
+            } else {
+                n.to_string()
+            };
+            println!(
+                "{:<9} {:>9} {:>8} {:>16.0}",
+                env.name(),
+                label,
+                threads,
+                sps
+            );
+        }
+    };
+    for env in EnvKind::ALL {
+        // One environment, stepped directly.
+        let mut e = make_env(env, &options)?;
+        let space = e.action_space().clone();
+        let acts = actions(997, space.dim(), &space.low, &space.high);
+        let (od, nt) = (e.observation_space().dim(), e.reward_terms().len());
+        let (mut obs, mut terms) = (vec![0.0; od], vec![0.0; nt]);
+        e.reset_into(Some(0), &mut obs);
+        let mut k = 0usize;
+        let sps = rate(args.repeats, 1.0, 0.3, |iters| {
+            for _ in 0..iters {
+                let a = &acts[(k % 997) * space.dim()..(k % 997 + 1) * space.dim()];
+                k += 1;
+                let info = e.step_into(a, &mut obs, &mut terms).expect("valid action");
+                if info.truncated || info.terminated {
+                    e.reset_into(None, &mut obs);
+                }
+            }
+        });
+        print(env, "single", 1, 1, sps);
+        for n in [1usize, 16, 64, 256] {
+            for threads in [1usize, 2] {
+                let mut venv = VecEnv::new(make_envs(env, &options, n)?, threads)?;
+                venv.reset(0);
+                let acts = actions(n, space.dim(), &space.low, &space.high);
+                let sps = rate(args.repeats, n as f64, 0.3, |iters| {
+                    for _ in 0..iters {
+                        venv.step(&acts).expect("valid actions");
+                    }
+                });
+                print(env, "vec", n, threads, sps);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn bench_sac(args: &BenchArgs) -> Result<()> {
+    let gflops = gemm_gflops(256, args.repeats.max(3));
+    if !args.json {
+        println!("single-thread GEMM 256x256x256: {gflops:.1} GFLOP/s");
+        println!(
+            "{:<9} {:>8} {:>6} {:>8} {:>14}",
+            "env", "threads", "batch", "hidden", "ms/update"
+        );
+    }
+    for (env, od, ad) in [
+        (EnvKind::Pendulum, 3usize, 1usize),
+        (EnvKind::Reacher, 10, 2),
+    ] {
+        for threads in [1usize, 2] {
+            let mut config = SacConfig::preset(env);
+            config.hidden = vec![256, 256];
+            config.batch_size = 256;
+            let pool = Arc::new(WorkerPool::new(threads));
+            let mut agent = Agent::new(&config, od, ad, pool);
+            let mut batch = Batch::new(256, od, ad);
+            let mut rng = sacsim_envs::rng_from_seed(1);
+            for v in batch
+                .obs
+                .iter_mut()
+                .chain(batch.next_obs.iter_mut())
+                .chain(batch.action.iter_mut())
+                .chain(batch.reward.iter_mut())
+            {
+                *v = sacsim_envs::uniform(&mut rng, -1.0, 1.0) as f32;
+            }
+            for _ in 0..10 {
+                agent.update(&batch);
+            }
+            let ups = rate(args.repeats, 1.0, 0.5, |iters| {
+                for _ in 0..iters {
+                    agent.update(&batch);
+                }
+            });
+            let ms = 1e3 / ups;
+            if args.json {
+                println!(
+                    "{}",
+                    json!({"env": env.name(), "threads": threads, "batch": 256, "hidden": [256, 256], "ms_per_update": ms, "gemm_gflops": gflops})
+                );
+            } else {
+                println!(
+                    "{:<9} {:>8} {:>6} {:>8} {:>14.2}",
+                    env.name(),
+                    threads,
+                    256,
+                    "256x256",
+                    ms
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+struct Curve {
+    start: Instant,
+    points: Vec<(u64, f64, f64)>,
+}
+
+impl Callback for Curve {
+    fn on_eval(&mut self, r: &EvalResult) -> ControlFlow<()> {
+        self.points
+            .push((r.step, r.mean(), self.start.elapsed().as_secs_f64()));
+        ControlFlow::Continue(())
+    }
+}
+
+fn bench_learn(args: &BenchArgs) -> Result<()> {
+    let env = args.env.kind();
+    let threshold = args.threshold.unwrap_or(match env {
+        EnvKind::Pendulum => -200.0,
+        EnvKind::Reacher => sacsim_envs::REACHER_REWARD_THRESHOLD,
+    });
+    let seeds = parse_seeds(&args.seeds)?;
+    if seeds.is_empty() {
+        bail!("--seeds {}: no seeds", args.seeds);
+    }
+    let mut finals = Vec::new();
+    let mut times = Vec::new();
+    let mut solved = 0;
+    for &seed in &seeds {
+        let mut config = SacConfig::preset(env);
+        config.seed = seed;
+        for kv in &args.set {
+            let (k, v) = kv
+                .split_once('=')
+                .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
+            config.set(k.trim(), v.trim())?;
+        }
+        config.validate()?;
+        let start = Instant::now();
+        let mut trainer = Trainer::new(config.clone(), args.threads)?;
+        let mut curve = Curve {
+            start,
+            points: Vec::new(),
+        };
+        trainer.run(u64::MAX, &mut curve)?;
+        let total = start.elapsed().as_secs_f64();
+        let first = curve.points.iter().find(|p| p.1 >= threshold).copied();
+        let final_eval = curve.points.last().map_or(f64::NAN, |p| p.1);
+        // A larger independent evaluation of the final policy.
+        let n = 100;
+        let envs = make_config_envs(&config, n)?;
+        let space = envs[0].action_space().clone();
+        let mut venv = VecEnv::new(envs, args.threads)?;
+        let steps_done = trainer.env_steps();
+        let big = evaluate_policy(
+            trainer.agent_mut(),
+            &mut venv,
+            n,
+            sacsim_envs::derive_seed(seed, 99),
+            steps_done,
+            &space.low,
+            &space.high,
+        );
+        if final_eval >= threshold {
+            solved += 1;
+        }
+        finals.push(final_eval);
+        if let Some(f) = first {
+            times.push(f.2);
+        }
+        let after_first_min = first.map(|f| {
+            curve
+                .points
+                .iter()
+                .filter(|p| p.0 >= f.0)
+                .map(|p| p.1)
+                .fold(f64::INFINITY, f64::min)
+        });
+        if args.json {
+            println!(
+                "{}",
+                json!({
+                    "env": env.name(), "seed": seed, "threshold": threshold,
+                    "final_eval": final_eval, "final_eval_100": big.mean(),
+                    "first_step_at_threshold": first.map(|f| f.0),
+                    "seconds_to_threshold": first.map(|f| f.2),
+                    "min_eval_after_threshold": after_first_min,
+                    "seconds_total": total,
+                    "curve": curve.points.iter().map(|p| json!([p.0, p.1])).collect::<Vec<_>>(),
+                })
+            );
+        } else {
+            println!(
+                "seed {seed}: final eval {final_eval:.1} (100 episodes: {:.1}); first >= {threshold} at {} ; worst eval after that {}; total {total:.1}s",
+                big.mean(),
+                first.map_or("never".to_string(), |f| format!(
+                    "step {} ({:.1}s)",
+                    f.0, f.2
+                )),
+                after_first_min.map_or("-".to_string(), |m| format!("{m:.1}")),
+            );
+            let curve_text: Vec<String> = curve
+                .points
+                .iter()
+                .map(|p| format!("{}:{:.0}", p.0, p.1))
+                .collect();
+            println!("  curve {}", curve_text.join(" "));
+        }
+    }
+    if !args.json {
+        println!(
+            "{}: {solved}/{} seeds at or above {threshold} at the end; median final eval {:.1}; median time to first reach it {}",
+            env.name(),
+            seeds.len(),
+            median(finals.clone()),
+            if times.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.1}s", median(times.clone()))
+            }
+        );
+    }
+    Ok(())
+}
+
+pub fn run(args: BenchArgs) -> Result<i32> {
+    match args.what {
+        BenchWhat::Envs => bench_envs(&args)?,
+        BenchWhat::Sac => bench_sac(&args)?,
+        BenchWhat::Learn => bench_learn(&args)?,
+    }
+    Ok(0)
+}

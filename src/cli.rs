@@ -1,0 +1,236 @@
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// sacsim: a deterministic robotics simulator with a Soft Actor-Critic trainer built in.
+///
+/// Train an agent with `sacsim train` (the default Pendulum preset trains to a good policy in
+/// well under a minute), then `sacsim eval RUN_DIR` and `sacsim replay RUN_DIR`.
+#[derive(Debug, Parser)]
+#[command(name = "sacsim", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Train a SAC agent; each run gets its own folder with config, metrics, checkpoints, plots.
+    Train(TrainArgs),
+    /// Evaluate a trained run with the deterministic policy.
+    Eval(EvalArgs),
+    /// Record episodes of a trained policy to a Rerun recording (.rrd) or viewer.
+    Replay(ReplayArgs),
+    /// Replay recorded cases (the golden JSON format) and print what sacsim's env produced.
+    Rollout(RolloutArgs),
+    /// Benchmarks: environment stepping, SAC updates, learning speed.
+    Bench(BenchArgs),
+    /// Load a URDF file, print its links and joints, optionally simulate it under gravity.
+    Urdf(UrdfArgs),
+}
+
+/// Environment names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EnvName {
+    /// Gymnasium's Pendulum-v1, exactly.
+    Pendulum,
+    /// The Reacher-v5 task on a rapier two-link arm.
+    Reacher,
+}
+
+impl EnvName {
+    pub fn kind(self) -> sacsim_envs::EnvKind {
+        match self {
+            EnvName::Pendulum => sacsim_envs::EnvKind::Pendulum,
+            EnvName::Reacher => sacsim_envs::EnvKind::Reacher,
+        }
+    }
+}
+
+/// SAC variants.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum VariantName {
+    /// Twin-Q SAC with automatic temperature.
+    Sac,
+    /// SAC with a state-value network (the original formulation).
+    #[value(name = "sac-v")]
+    SacV,
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Environment to train on [default: pendulum, or the env named in --config].
+    #[arg(long, value_enum)]
+    pub env: Option<EnvName>,
+    /// TOML file of config values over the environment's preset.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Seed of every random source [default: the preset's, 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Environment steps to train for [default: the preset's: pendulum 20000, reacher 200000].
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Environment copies stepped together [default: 1].
+    #[arg(long)]
+    pub num_envs: Option<usize>,
+    /// Threads for environment stepping and updates (results do not depend on it).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Run folder [default: runs/<env>-<variant>-s<seed>-<time>]. An existing run folder is
+    /// refused unless --resume or --force.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Algorithm variant [default: sac].
+    #[arg(long, value_enum)]
+    pub variant: Option<VariantName>,
+    /// Override any config key, e.g. --set batch_size=512 --set hidden=64,64 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Continue the run in RUN_DIR from its newest checkpoint (--steps may extend it).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["out", "config", "env", "seed", "variant", "set", "num_envs"])]
+    pub resume: Option<PathBuf>,
+    /// Start afresh in an existing sacsim run folder given by --out, deleting what it held.
+    #[arg(long)]
+    pub force: bool,
+    /// Print neither a progress bar nor log lines (errors and the final summary only).
+    #[arg(long)]
+    pub quiet: bool,
+    /// Also stream training metrics to this Rerun recording file.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// The run folder.
+    pub run_dir: PathBuf,
+    /// Episodes to run.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Evaluate the checkpoint saved at this step [default: the newest].
+    #[arg(long)]
+    pub checkpoint: Option<u64>,
+    /// Seed of the evaluation episodes' start states.
+    #[arg(long, default_value_t = 1_000_003)]
+    pub seed: u64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The run folder.
+    pub run_dir: PathBuf,
+    /// Episodes to record, one after another on the `step` timeline.
+    #[arg(long, default_value_t = 3)]
+    pub episodes: usize,
+    /// Recording file [default: RUN_DIR/replay.rrd].
+    #[arg(long, value_name = "FILE.rrd")]
+    pub out: Option<PathBuf>,
+    /// Spawn a Rerun viewer (the `rerun` executable on PATH) and stream to it instead.
+    #[arg(long, conflicts_with_all = ["out", "connect"])]
+    pub spawn: bool,
+    /// Stream to a running viewer at this gRPC address, e.g. rerun+http://127.0.0.1:9876/proxy.
+    #[arg(long, value_name = "ADDR", conflicts_with = "out")]
+    pub connect: Option<String>,
+    /// Use the checkpoint saved at this step [default: the newest].
+    #[arg(long)]
+    pub checkpoint: Option<u64>,
+    /// Seed of the episodes' start states.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub struct RolloutArgs {
+    /// Environment of the cases.
+    #[arg(long, value_enum)]
+    pub env: EnvName,
+    /// Cases in the golden JSON format (initial states and actions; expected values are ignored).
+    #[arg(long, value_name = "FILE")]
+    pub cases: PathBuf,
+    /// Reacher solver substeps per 0.02 s step [default: 6].
+    #[arg(long)]
+    pub substeps: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BenchWhat {
+    /// Environment steps per second: single env and vectorised.
+    Envs,
+    /// Milliseconds per SAC gradient update, and GEMM GFLOP/s.
+    Sac,
+    /// Learning curves and wall-clock time to threshold over several seeds.
+    Learn,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum)]
+    pub what: BenchWhat,
+    /// Timed repeats per figure (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// One JSON object per line.
+    #[arg(long)]
+    pub json: bool,
+    /// `learn`: environment.
+    #[arg(long, value_enum, default_value = "pendulum")]
+    pub env: EnvName,
+    /// `learn`: seeds, e.g. 0-9 or 0,3,5.
+    #[arg(long, default_value = "0-9")]
+    pub seeds: String,
+    /// `learn`: threads per training run.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// `learn`: config overrides as for `train --set`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// `learn`: evaluation threshold [default: -200 for pendulum, -3.75 for reacher].
+    #[arg(long)]
+    pub threshold: Option<f64>,
+    /// `envs`: Reacher solver substeps [default: 6].
+    #[arg(long)]
+    pub substeps: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct UrdfArgs {
+    /// The URDF file.
+    pub file: PathBuf,
+    /// Let the robot move under gravity with zero torques from q = 0 for this many seconds,
+    /// printing joint positions every 0.1 s.
+    #[arg(long, value_name = "SECONDS")]
+    pub simulate: Option<f64>,
+    /// Physics timestep of --simulate, in seconds.
+    #[arg(long, default_value_t = 0.001)]
+    pub dt: f64,
+    /// Solver substeps per timestep.
+    #[arg(long, default_value_t = 4)]
+    pub substeps: usize,
+    /// Print JSON: {"links", "joints", "dof", "mass", "trajectory"}.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parses `0-9`, `0,3,5` or `2`.
+pub fn parse_seeds(s: &str) -> anyhow::Result<Vec<u64>> {
+    let mut out = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        if let Some((a, b)) = part.split_once('-') {
+            let (a, b): (u64, u64) = (a.trim().parse()?, b.trim().parse()?);
+            anyhow::ensure!(a <= b, "--seeds {s}: range {a}-{b} is empty");
+            out.extend(a..=b);
+        } else {
+            out.push(
+                part.parse()
+                    .map_err(|_| anyhow::anyhow!("--seeds {s}: '{part}' is not a seed"))?,
+            );
+        }
+    }
+    Ok(out)
+}

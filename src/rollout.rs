@@ -1,0 +1,55 @@
+//! `sacsim rollout`: replay recorded cases on sacsim's environments.
+
+use anyhow::{Context, Result};
+use sacsim_envs::golden::{self, PendulumFile, ReacherFile};
+use sacsim_envs::{EnvKind, REACHER_DEFAULT_SUBSTEPS, ReacherOptions};
+
+use crate::cli::RolloutArgs;
+
+pub fn run(args: RolloutArgs) -> Result<i32> {
+    let path = &args.cases;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--cases {}: cannot read the file", path.display()))?;
+    let version = env!("CARGO_PKG_VERSION");
+    let out = match args.env.kind() {
+        EnvKind::Pendulum => {
+            let file: PendulumFile = serde_json::from_str(&text).with_context(|| {
+                format!("--cases {}: not a Pendulum cases file", path.display())
+            })?;
+            let cases = file
+                .cases
+                .iter()
+                .enumerate()
+                .map(|(i, c)| golden::rollout_pendulum(c).with_context(|| format!("case {i}")))
+                .collect::<Result<Vec<_>>>()?;
+            serde_json::to_string_pretty(&PendulumFile {
+                source: format!("sacsim {version} Pendulum"),
+                note: format!("replay of {}", path.display()),
+                cases,
+            })?
+        }
+        EnvKind::Reacher => {
+            let file: ReacherFile = serde_json::from_str(&text)
+                .with_context(|| format!("--cases {}: not a Reacher cases file", path.display()))?;
+            let substeps = args.substeps.unwrap_or(REACHER_DEFAULT_SUBSTEPS);
+            let cases = file
+                .cases
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    golden::rollout_reacher(c, ReacherOptions { substeps })
+                        .with_context(|| format!("case {i}"))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            serde_json::to_string_pretty(&ReacherFile {
+                source: format!(
+                    "sacsim {version} Reacher (rapier, {substeps} substeps per 0.02 s)"
+                ),
+                note: format!("replay of {}", path.display()),
+                cases,
+            })?
+        }
+    };
+    println!("{out}");
+    Ok(0)
+}

@@ -1,0 +1,300 @@
+//! The run folder: its name, layout and the files the binary writes into it.
+//!
+//! ```text
+//! runs/<env>-<variant>-s<seed>-<YYYYmmdd-HHMMSS>/
+//!   config.toml        every hyperparameter, resolved
+//!   metrics.csv        one row per logging interval
+//!   evals.csv          one row per evaluation
+//!   actions.json       action histograms, early vs late in training
+//!   checkpoints/step-NNNNNNNNN/   model, optimizer, replay (newest only), state
+//!   plots/*.png, plots/*.svg
+//! ```
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use sacsim_sac::{EvalResult, LogRow, SacConfig};
+
+pub const CONFIG: &str = "config.toml";
+pub const METRICS: &str = "metrics.csv";
+pub const EVALS: &str = "evals.csv";
+pub const ACTIONS: &str = "actions.json";
+
+/// `YYYYmmdd-HHMMSS` in UTC.
+pub fn timestamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+/// The default folder of a new run.
+pub fn default_run_dir(config: &SacConfig) -> PathBuf {
+    PathBuf::from("runs").join(format!(
+        "{}-{}-s{}-{}",
+        config.env.name(),
+        config.variant.name(),
+        config.seed,
+        timestamp()
+    ))
+}
+
+/// Whether `dir` looks like a sacsim run folder.
+pub fn is_run_dir(dir: &Path) -> bool {
+    dir.join(CONFIG).is_file()
+}
+
+/// Prepares the folder of a new run. An existing non-empty folder is refused, unless `force`
+/// and it is a sacsim run folder, which is then emptied.
+pub fn create(dir: &Path, force: bool) -> Result<()> {
+    if dir.exists() {
+        if !dir.is_dir() {
+            bail!("--out {}: exists and is not a folder", dir.display());
+        }
+        let empty = std::fs::read_dir(dir)
+            .with_context(|| format!("--out {}: cannot read the folder", dir.display()))?
+            .next()
+            .is_none();
+        if !empty {
+            if !force {
+                bail!(
+                    "--out {}: the folder exists and is not empty; nothing was touched (use --resume {0} to continue it, or --force to start afresh)",
+                    dir.display()
+                );
+            }
+            if !is_run_dir(dir) {
+                bail!(
+                    "--out {}: not a sacsim run folder (no {CONFIG}); --force only replaces run folders, nothing was touched",
+                    dir.display()
+                );
+            }
+            std::fs::remove_dir_all(dir)
+                .with_context(|| format!("--force: cannot clear {}", dir.display()))?;
+        }
+    }
+    std::fs::create_dir_all(dir.join("plots"))
+        .with_context(|| format!("--out {}: cannot create the run folder", dir.display()))?;
+    // Probe writability now rather than after training.
+    let probe = dir.join(".write-test");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+    f.write_all(bytes)
+        .and_then(|_| f.sync_all())
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// Reads a run folder's config.
+pub fn read_config(dir: &Path) -> Result<SacConfig> {
+    if !dir.is_dir() {
+        bail!("{}: no such run folder", dir.display());
+    }
+    let path = dir.join(CONFIG);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{}: not a sacsim run folder (cannot read {CONFIG})",
+            dir.display()
+        )
+    })?;
+    let mut config = SacConfig::preset(sacsim_envs::EnvKind::Pendulum);
+    config
+        .merge_toml(&text, &path.display().to_string())
+        .with_context(|| format!("{}: invalid config", path.display()))?;
+    Ok(config)
+}
+
+pub const METRICS_HEADER: &str = "step,wall_time,episodes,updates,episode_return,episode_length,eval_return,critic_loss,actor_loss,alpha_loss,value_loss,alpha,entropy,q_mean,env_steps_per_sec,updates_per_sec";
+
+fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+pub fn metrics_line(r: &LogRow) -> String {
+    [
+        r.step.to_string(),
+        format!("{:.3}", r.wall_time),
+        r.episodes.to_string(),
+        r.updates.to_string(),
+        num(r.episode_return),
+        num(r.episode_length),
+        num(r.eval_return),
+        num(r.critic_loss),
+        num(r.actor_loss),
+        num(r.alpha_loss),
+        num(r.value_loss),
+        num(r.alpha),
+        num(r.entropy),
+        num(r.q_mean),
+        format!("{:.1}", r.env_steps_per_sec),
+        format!("{:.1}", r.updates_per_sec),
+    ]
+    .join(",")
+}
+
+pub const EVALS_HEADER: &str = "step,mean_return,std_return,min_return,max_return,episodes";
+
+pub fn eval_line(r: &EvalResult) -> String {
+    let min = r.returns.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = r.returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    format!(
+        "{},{},{},{},{},{}",
+        r.step,
+        r.mean(),
+        r.std(),
+        min,
+        max,
+        r.returns.len()
+    )
+}
+
+/// An append-only CSV file with a header.
+pub struct Csv {
+    file: std::fs::File,
+}
+
+impl Csv {
+    /// Opens `path` for appending; creates it with `header` if absent. With `keep_until`, drops
+    /// rows whose first column (the step) is above it: rows written after the checkpoint a
+    /// resumed run continues from.
+    pub fn open(path: &Path, header: &str, keep_until: Option<u64>) -> Result<Csv> {
+        if let Some(limit) = keep_until {
+            if let Ok(text) = std::fs::read_to_string(path) {
+                let kept: Vec<&str> = text
+                    .lines()
+                    .enumerate()
+                    .filter(|(i, l)| {
+                        *i == 0
+                            || l.split(',')
+                                .next()
+                                .and_then(|s| s.parse::<u64>().ok())
+                                .is_some_and(|s| s <= limit)
+                    })
+                    .map(|(_, l)| l)
+                    .collect();
+                write_atomic(path, (kept.join("\n") + "\n").as_bytes())?;
+            }
+        }
+        let exists = path.is_file();
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        if !exists {
+            writeln!(file, "{header}")
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        Ok(Csv { file })
+    }
+
+    pub fn row(&mut self, line: &str) -> Result<()> {
+        writeln!(self.file, "{line}")?;
+        self.file.flush()?;
+        Ok(())
+    }
+}
+
+/// Reads a CSV written by [`Csv`]: header names and rows of optional numbers.
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<Option<f64>>>)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split(',').map(|c| c.parse::<f64>().ok()).collect())
+        .collect();
+    Ok((header, rows))
+}
+
+/// Per-dimension histograms of the actions taken early and late in training.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ActionHistograms {
+    pub low: Vec<f64>,
+    pub high: Vec<f64>,
+    pub bins: usize,
+    /// Environment steps counted as "early": the first tenth of training.
+    pub early_until: u64,
+    /// Steps counted as "late": the last tenth.
+    pub late_from: u64,
+    pub early: Vec<Vec<u64>>,
+    pub late: Vec<Vec<u64>>,
+}
+
+impl ActionHistograms {
+    pub fn new(low: &[f64], high: &[f64], total_steps: u64) -> Self {
+        let bins = 40;
+        let dims = low.len();
+        ActionHistograms {
+            low: low.to_vec(),
+            high: high.to_vec(),
+            bins,
+            early_until: total_steps / 10,
+            late_from: total_steps - total_steps / 10,
+            early: vec![vec![0; bins]; dims],
+            late: vec![vec![0; bins]; dims],
+        }
+    }
+
+    pub fn record(&mut self, step: u64, actions: &[f64]) {
+        let dims = self.low.len();
+        let target = if step < self.early_until {
+            &mut self.early
+        } else if step >= self.late_from {
+            &mut self.late
+        } else {
+            return;
+        };
+        for (k, a) in actions.iter().enumerate() {
+            let j = k % dims;
+            let frac = (a - self.low[j]) / (self.high[j] - self.low[j]);
+            let b = ((frac * self.bins as f64) as isize).clamp(0, self.bins as isize - 1) as usize;
+            target[j][b] += 1;
+        }
+    }
+
+    pub fn load(path: &Path) -> Option<Self> {
+        serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        write_atomic(path, &serde_json::to_vec_pretty(self)?)
+    }
+}
