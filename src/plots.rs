@@ -292,13 +292,8 @@ where
             })?;
             let dims = h.low.len();
             let panels = root.split_evenly((1, dims.max(1)));
-            for d in 0..dims {
-                histogram_chart(
-                    &panels[d],
-                    &format!("Action space usage, dimension {d}"),
-                    &h,
-                    d,
-                )?;
+            for (d, panel) in panels.iter().enumerate() {
+                histogram_chart(panel, &format!("Action space usage, dimension {d}"), &h, d)?;
             }
         }
         _ => unreachable!("unknown plot {which}"),

@@ -284,8 +284,10 @@ pub fn run(args: ReplayArgs) -> Result<i32> {
             addr.clone(),
         )
     } else {
-        if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-            if !parent.is_dir() {
+        if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty())
+            && !parent.is_dir()
+        {
+            {
                 bail!(
                     "--out {}: folder {} does not exist",
                     out.display(),

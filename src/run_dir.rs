@@ -189,8 +189,10 @@ impl Csv {
     /// rows whose first column (the step) is above it: rows written after the checkpoint a
     /// resumed run continues from.
     pub fn open(path: &Path, header: &str, keep_until: Option<u64>) -> Result<Csv> {
-        if let Some(limit) = keep_until {
-            if let Ok(text) = std::fs::read_to_string(path) {
+        if let Some(limit) = keep_until
+            && let Ok(text) = std::fs::read_to_string(path)
+        {
+            {
                 let kept: Vec<&str> = text
                     .lines()
                     .enumerate()
@@ -226,8 +228,11 @@ impl Csv {
     }
 }
 
-/// Reads a CSV written by [`Csv`]: header names and rows of optional numbers.
-pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<Option<f64>>>)> {
+/// A CSV of numbers: header names, and rows with empty cells as `None`.
+pub type Table = (Vec<String>, Vec<Vec<Option<f64>>>);
+
+/// Reads a CSV written by [`Csv`].
+pub fn read_csv(path: &Path) -> Result<Table> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.lines();

@@ -34,8 +34,10 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
             ),
             None => None,
         };
-        if let (Some(a), Some(f)) = (args.env, file_env) {
-            if a.kind() != f {
+        if let (Some(a), Some(f)) = (args.env, file_env)
+            && a.kind() != f
+        {
+            {
                 bail!(
                     "--config {} is for env {f}, but --env {} was given",
                     path.display(),
@@ -262,11 +264,9 @@ pub fn run(args: TrainArgs) -> Result<i32> {
     let every = config.checkpoint_interval;
     loop {
         let steps = trainer.env_steps();
-        let next = if every > 0 {
-            (steps / every + 1) * every
-        } else {
-            config.total_steps
-        };
+        let next = steps
+            .checked_div(every)
+            .map_or(config.total_steps, |k| (k + 1) * every);
         let stopped = match trainer.run(next, &mut cb) {
             Ok(s) => s,
             Err(e @ SacError::Diverged { .. }) => {

@@ -44,8 +44,10 @@ pub fn run(args: UrdfArgs) -> Result<i32> {
                 trajectory.push((i as f64 * args.dt, sim.q()));
             }
         }
-        if let Some((_, q)) = trajectory.last() {
-            if q.iter().any(|v| !v.is_finite()) {
+        if let Some((_, q)) = trajectory.last()
+            && q.iter().any(|v| !v.is_finite())
+        {
+            {
                 bail!(
                     "{}: the simulation became non-finite (check masses and inertias)",
                     args.file.display()

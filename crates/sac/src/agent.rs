@@ -2,9 +2,7 @@ use std::sync::{Arc, Mutex};
 
 use sacsim_envs::WorkerPool;
 
-use crate::losses::{
-    actor_loss, alpha_loss, mse, soft_q_target, soft_value_target, value_q_target,
-};
+use crate::losses::{actor_loss, alpha_loss, bellman_target, mse, soft_value};
 use crate::policy::{LogStdBounds, PolicySample, deterministic_action, fill_normal};
 use crate::{Adam, AdamConfig, Batch, Mlp, MlpWorkspace, SacConfig, SimRng, Variant};
 
@@ -320,8 +318,10 @@ impl Agent {
         let alpha = self.alpha();
         let gamma = self.config.gamma as f32;
         let bounds = self.bounds();
-        let update_actor = self.updates % self.config.policy_frequency == 0;
-        let update_target = self.updates % self.config.target_update_interval == 0;
+        let update_actor = self.updates.is_multiple_of(self.config.policy_frequency);
+        let update_target = self
+            .updates
+            .is_multiple_of(self.config.target_update_interval);
 
         // Actor forward on s' (for the target) and on s (for the actor loss), one task each:
         // the actor's parameters do not change before the actor step.
@@ -365,13 +365,18 @@ impl Agent {
         {
             let c0 = self.critics[0].lock().expect("lock");
             let c1 = self.critics[1].lock().expect("lock");
-            soft_q_target(
-                &batch.reward,
-                &batch.terminated,
+            soft_value(
                 &c0.q_next,
                 &c1.q_next,
                 &self.sample_next.log_prob[..b],
                 alpha,
+                &mut self.v_target,
+            );
+            bellman_target(
+                &batch.reward,
+                &batch.terminated,
+                &self.v_target,
+                1.0,
                 gamma,
                 &mut self.y,
             );
@@ -532,7 +537,7 @@ impl Agent {
             let c1 = self.critics[1].lock().expect("lock");
             let v = value.lock().expect("lock");
             // Q target: reward_scale r + gamma (1 - terminated) V_target(s').
-            value_q_target(
+            bellman_target(
                 &batch.reward,
                 &batch.terminated,
                 &v.v_next,
@@ -541,7 +546,7 @@ impl Agent {
                 &mut self.y,
             );
             // V target: min Q(s, a~) - alpha log pi(a~|s).
-            soft_value_target(
+            soft_value(
                 &c0.q_pi,
                 &c1.q_pi,
                 &self.sample_pi.log_prob[..b],
@@ -620,7 +625,10 @@ impl Agent {
             self.log_alpha = p[0];
         }
         // 5. Polyak averaging of the target value network.
-        if self.updates % self.config.target_update_interval == 0 {
+        if self
+            .updates
+            .is_multiple_of(self.config.target_update_interval)
+        {
             let mut v = value.lock().expect("lock");
             let v = &mut *v;
             v.target.polyak_from(&v.net, self.config.tau as f32);

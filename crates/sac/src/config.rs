@@ -349,7 +349,10 @@ impl SacConfig {
         if !self.target_entropy.is_finite() {
             return bad("target_entropy", "expected a finite number".into());
         }
-        if !(self.log_std_min < self.log_std_max) {
+        if self.log_std_min >= self.log_std_max
+            || self.log_std_min.is_nan()
+            || self.log_std_max.is_nan()
+        {
             return bad(
                 "log_std_min",
                 format!(

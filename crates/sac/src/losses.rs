@@ -1,40 +1,26 @@
 //! The SAC losses, each a small function over batch columns. Gradients are of the mean loss.
 
-/// Soft Bellman target of twin-Q SAC:
-/// `y = r + gamma * (1 - terminated) * (min(q1', q2') - alpha * log_prob')`.
-pub fn soft_q_target(
+/// Bellman target `y = reward_scale * r + gamma * (1 - terminated) * next_value`.
+///
+/// Twin-Q SAC passes `next_value = min(Q1', Q2')(s', a') - alpha * log_prob(a'|s')` (see
+/// [`soft_value`]) and a reward scale of 1; the value-network variant passes `V_target(s')`.
+pub fn bellman_target(
     reward: &[f32],
     terminated: &[f32],
-    q1_next: &[f32],
-    q2_next: &[f32],
-    log_prob_next: &[f32],
-    alpha: f32,
-    gamma: f32,
-    y: &mut [f32],
-) {
-    for i in 0..y.len() {
-        let soft_v = q1_next[i].min(q2_next[i]) - alpha * log_prob_next[i];
-        y[i] = reward[i] + gamma * (1.0 - terminated[i]) * soft_v;
-    }
-}
-
-/// Q target of the value-network variant:
-/// `y = reward_scale * r + gamma * (1 - terminated) * V_target(s')`.
-pub fn value_q_target(
-    reward: &[f32],
-    terminated: &[f32],
-    v_next: &[f32],
+    next_value: &[f32],
     reward_scale: f32,
     gamma: f32,
     y: &mut [f32],
 ) {
     for i in 0..y.len() {
-        y[i] = reward_scale * reward[i] + gamma * (1.0 - terminated[i]) * v_next[i];
+        y[i] = reward_scale * reward[i] + gamma * (1.0 - terminated[i]) * next_value[i];
     }
 }
 
-/// Regression target of the state-value network: `min(q1, q2)(s, a~) - alpha * log_prob(a~|s)`.
-pub fn soft_value_target(q1: &[f32], q2: &[f32], log_prob: &[f32], alpha: f32, out: &mut [f32]) {
+/// Soft state value `min(q1, q2)(s, a) - alpha * log_prob(a|s)` for actions sampled from the
+/// policy: the bootstrap value of twin-Q SAC's target (at `s'`) and the regression target of the
+/// value network (at `s`).
+pub fn soft_value(q1: &[f32], q2: &[f32], log_prob: &[f32], alpha: f32, out: &mut [f32]) {
     for i in 0..out.len() {
         out[i] = q1[i].min(q2[i]) - alpha * log_prob[i];
     }
@@ -99,11 +85,12 @@ mod tests {
         let reward = [1.0, 1.0];
         let terminated = [0.0, 1.0]; // truncated, terminal
         let (q1, q2, lp) = ([5.0, 5.0], [4.0, 4.0], [-1.0, -1.0]);
-        let mut y = [0.0; 2];
-        soft_q_target(&reward, &terminated, &q1, &q2, &lp, 0.5, 0.9, &mut y);
+        let (mut v, mut y) = ([0.0; 2], [0.0; 2]);
+        soft_value(&q1, &q2, &lp, 0.5, &mut v);
+        bellman_target(&reward, &terminated, &v, 1.0, 0.9, &mut y);
         assert!((y[0] - (1.0 + 0.9 * (4.0 + 0.5))).abs() < 1e-6);
         assert_eq!(y[1], 1.0);
-        value_q_target(&reward, &terminated, &[3.0, 3.0], 2.0, 0.9, &mut y);
+        bellman_target(&reward, &terminated, &[3.0, 3.0], 2.0, 0.9, &mut y);
         assert!((y[0] - (2.0 + 0.9 * 3.0)).abs() < 1e-6);
         assert_eq!(y[1], 2.0);
     }

@@ -328,7 +328,10 @@ impl Trainer {
                 self.updates_owed -= 1.0;
                 self.buffer
                     .sample_into(&mut self.batch, &mut self.agent.rng);
-                let actor_updated = self.agent.updates() % self.config.policy_frequency == 0;
+                let actor_updated = self
+                    .agent
+                    .updates()
+                    .is_multiple_of(self.config.policy_frequency);
                 let stats = self.agent.update(&self.batch);
                 self.check_finite(&stats)?;
                 self.acc.add(&stats, actor_updated);
@@ -499,8 +502,11 @@ pub fn evaluate_policy(
             }
             returns[i] += venv.rewards()[i];
             lengths[i] += 1;
-            for k in 0..nt {
-                terms[i][k] += venv.reward_terms()[i * nt + k];
+            for (t, v) in terms[i]
+                .iter_mut()
+                .zip(&venv.reward_terms()[i * nt..(i + 1) * nt])
+            {
+                *t += v;
             }
             if venv.terminated()[i] || venv.truncated()[i] {
                 done[i] = true;

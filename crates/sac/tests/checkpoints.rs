@@ -186,17 +186,9 @@ fn truncated_transition_is_stored_for_bootstrapping() {
     b.sample_into(&mut batch, &mut rng);
     assert!(batch.terminated.iter().all(|&d| d == 0.0));
     // The target of a truncated row includes gamma * (soft value of next_obs).
-    let mut y = [0.0f32];
-    losses::soft_q_target(
-        &[-1.0],
-        &[batch.terminated[0]],
-        &[2.0],
-        &[3.0],
-        &[0.5],
-        0.1,
-        0.99,
-        &mut y,
-    );
+    let (mut v, mut y) = ([0.0f32], [0.0f32]);
+    losses::soft_value(&[2.0], &[3.0], &[0.5], 0.1, &mut v);
+    losses::bellman_target(&[-1.0], &[batch.terminated[0]], &v, 1.0, 0.99, &mut y);
     assert!((y[0] - (-1.0 + 0.99 * (2.0 - 0.05))).abs() < 1e-6);
     // The last transition's next_obs is the episode's final observation, not the reset one:
     // its position is one action step (at most 0.1 per axis) from the previous one.

@@ -4,6 +4,9 @@
 //! `5e-4 + 1e-2 * |analytic|` per entry; the losses are weighted sums of outputs with fixed
 //! random weights, accumulated in `f64`.
 
+// Finite differences perturb one index at a time: index loops are the clearest form.
+#![allow(clippy::needless_range_loop)]
+
 use sacsim_envs::{rng_from_seed, uniform};
 use sacsim_sac::policy::{LogStdBounds, PolicySample};
 use sacsim_sac::{Mlp, SimRng};

@@ -682,6 +682,12 @@ fn build(
             // rapier-urdf would turn a missing limit into [0, 0]; an unlimited hinge is continuous.
             j.joint_type = urdf_rs::JointType::Continuous;
         }
+        if j.mimic.is_some() {
+            warnings.push(format!(
+                "joint '{}': <mimic> is not simulated; the joint moves on its own",
+                j.name
+            ));
+        }
         let damping = j.dynamics.as_ref().map_or(0.0, |d| d.damping);
         if damping < 0.0 {
             return Err(invalid(

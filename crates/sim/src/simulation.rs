@@ -415,7 +415,7 @@ impl Simulation {
                 continue;
             }
             let jac = mb.body_jacobian(link.link_id());
-            let vel = jac * &qd;
+            let vel = jac * qd;
             let v = [vel[0] as f64, vel[1] as f64, vel[2] as f64];
             let w = Vector::new(vel[3], vel[4], vel[5]);
             let frame = rb.position().rotation * mprops.principal_inertia_local_frame;

@@ -185,3 +185,55 @@ fn reacher_fingertip_forward_kinematics() {
     }
     assert!(sim.link_pose_by_name("nope").is_err());
 }
+
+/// A robot with every supported joint type, as public arm descriptions have them: revolute,
+/// continuous, prismatic and fixed joints, meshes relative to the file, a mimic joint.
+#[test]
+fn mixed_joint_types_load_and_move_under_gravity() {
+    let path = data("mixed_arm.urdf");
+    let d = RobotDescription::from_file(&path).unwrap();
+    assert_eq!(d.dof(), 4);
+    assert_eq!(d.root, "world");
+    let kinds: Vec<&str> = d.movable_joints().map(|j| j.kind.as_str()).collect();
+    assert_eq!(kinds, ["continuous", "revolute", "prismatic", "prismatic"]);
+    let shoulder = d.joints.iter().find(|j| j.name == "shoulder").unwrap();
+    assert_eq!(
+        (shoulder.gear, shoulder.armature, shoulder.lower),
+        (50.0, 0.01, -1.5)
+    );
+    let spin = d.joints.iter().find(|j| j.name == "spin").unwrap();
+    assert_eq!((spin.damping, spin.lower), (0.2, f64::NEG_INFINITY));
+    // Meshes resolve against the file's folder; their collision copies are skipped with a warning.
+    let base = &d.links[d.link_index("base").unwrap()];
+    match &base.visuals[0].geometry {
+        sacsim_sim::Geometry::Mesh { path: p, scale } => {
+            assert_eq!(p, &data("meshes/base.stl"));
+            assert_eq!(scale, &[0.001; 3]);
+        }
+        other => panic!("expected a mesh, got {other:?}"),
+    }
+    assert!(
+        d.warnings.iter().any(|w| w.contains("mesh")),
+        "{:?}",
+        d.warnings
+    );
+    assert!(
+        d.warnings.iter().any(|w| w.contains("mimic")),
+        "{:?}",
+        d.warnings
+    );
+    assert!((d.total_mass() - 5.05).abs() < 1e-12);
+    // Released at q = 0 the horizontal upper arm falls (shoulder about +y: positive q lowers
+    // the arm's tip); the slider stays within its limits.
+    let mut sim = Simulation::new(d, SimParameters::default()).unwrap();
+    for _ in 0..50 {
+        sim.step(&[0.0; 4]).unwrap();
+    }
+    let q = sim.q();
+    assert!(q[1] > 0.1, "shoulder {q:?}");
+    assert!(q[2] >= -0.0501 && q[2] <= 0.1001, "slider {q:?}");
+    assert!(q.iter().all(|v| v.is_finite()));
+    // The tool frame (a fixed child of the slider) has a pose.
+    let tool = sim.link_pose_by_name("tool").unwrap();
+    assert!(tool.translation[2] < 0.24, "{tool:?}");
+}

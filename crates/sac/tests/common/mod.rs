@@ -65,8 +65,8 @@ impl Env for PointEnv {
         terms: &mut [f64],
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.act_space, a)?;
-        for k in 0..2 {
-            self.pos[k] = (self.pos[k] + 0.1 * a[k].clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
+        for (p, a) in self.pos.iter_mut().zip(a) {
+            *p = (*p + 0.1 * a.clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
         }
         let d =
             ((self.pos[0] - self.goal[0]).powi(2) + (self.pos[1] - self.goal[1]).powi(2)).sqrt();

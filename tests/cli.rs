@@ -1,0 +1,516 @@
+//! The `sacsim` binary end to end: train, eval, replay, the run folder, bad input, interruption
+//! and resume.
+
+mod util;
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use util::*;
+
+#[test]
+fn tiny_run_end_to_end() {
+    let tmp = TempDir::new("e2e");
+    let out = train_tiny(tmp.path(), "run", &[]);
+    assert!(out.contains("done: 600 steps"), "{out}");
+    let run = tmp.path().join("run");
+    // The run folder holds the resolved config, metrics, evaluations, checkpoints and plots.
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    for key in [
+        "env = \"pendulum\"",
+        "total_steps = 600",
+        "hidden = [32, 32]",
+        "batch_size = 64",
+        "gamma = 0.99",
+    ] {
+        assert!(config.contains(key), "config.toml lacks {key}:\n{config}");
+    }
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let lines: Vec<&str> = metrics.lines().collect();
+    assert!(
+        lines[0].starts_with("step,wall_time,episodes,updates,episode_return"),
+        "{}",
+        lines[0]
+    );
+    assert_eq!(lines.len(), 1 + 6, "one row per 100 steps:\n{metrics}");
+    assert!(lines[6].starts_with("600,"));
+    let evals = std::fs::read_to_string(run.join("evals.csv")).unwrap();
+    assert_eq!(evals.lines().count(), 3, "{evals}");
+    for step in ["step-000000300", "step-000000600"] {
+        let ck = run.join("checkpoints").join(step);
+        for f in ["model.safetensors", "optimizer.safetensors", "state.json"] {
+            assert!(ck.join(f).is_file(), "{step}/{f}");
+        }
+    }
+    // Only the newest checkpoint keeps the replay buffer.
+    assert!(
+        run.join("checkpoints/step-000000600/replay.safetensors")
+            .is_file()
+    );
+    assert!(
+        !run.join("checkpoints/step-000000300/replay.safetensors")
+            .exists()
+    );
+    for name in ["learning_curve", "entropy_alpha", "losses", "actions"] {
+        assert_eq!(
+            png_size(&run.join(format!("plots/{name}.png"))),
+            (1200, 700),
+            "{name}"
+        );
+        let svg = std::fs::read_to_string(run.join(format!("plots/{name}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("</svg>"),
+            "{name}.svg"
+        );
+    }
+
+    // eval: a table, and JSON for machines.
+    let table = ok(tmp.path(), &["eval", "run", "--episodes", "4"]);
+    assert!(
+        table.contains("mean return") && table.contains("episodes     4"),
+        "{table}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(ok(tmp.path(), &["eval", "run", "--episodes", "4", "--json"]).trim())
+            .unwrap();
+    for key in [
+        "episodes",
+        "mean_return",
+        "std_return",
+        "min_return",
+        "max_return",
+    ] {
+        assert!(json.get(key).is_some(), "{key} missing from {json}");
+    }
+    assert_eq!(json["episodes"], 4);
+    let min = json["min_return"].as_f64().unwrap();
+    let max = json["max_return"].as_f64().unwrap();
+    let mean = json["mean_return"].as_f64().unwrap();
+    assert!(min <= mean && mean <= max && max < 0.0);
+    // The same evaluation twice gives the same numbers; an older checkpoint evaluates too.
+    let again: serde_json::Value =
+        serde_json::from_str(ok(tmp.path(), &["eval", "run", "--episodes", "4", "--json"]).trim())
+            .unwrap();
+    assert_eq!(json, again);
+    let old = ok(
+        tmp.path(),
+        &["eval", "run", "--checkpoint", "300", "--json"],
+    );
+    assert!(old.contains("\"checkpoint_step\":300"), "{old}");
+    let e = fails(tmp.path(), &["eval", "run", "--checkpoint", "450"]);
+    assert!(e.contains("450") && e.contains("300, 600"), "{e}");
+
+    // replay: a Pendulum recording the official CLI accepts.
+    let out = ok(
+        tmp.path(),
+        &["replay", "run", "--episodes", "2", "--out", "p.rrd"],
+    );
+    assert!(out.contains("p.rrd"), "{out}");
+    if let Some(rerun) = rerun_cli() {
+        let verify = std::process::Command::new(&rerun)
+            .args(["rrd", "verify", "p.rrd"])
+            .current_dir(tmp.path())
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&verify.stdout).to_string()
+            + &String::from_utf8_lossy(&verify.stderr);
+        assert!(
+            verify.status.success() && text.contains("1 file verified"),
+            "{text}"
+        );
+        let print = std::process::Command::new(&rerun)
+            .args(["rrd", "print", "p.rrd"])
+            .current_dir(tmp.path())
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&print.stdout).to_string();
+        for entity in [
+            "/world/pendulum/rod",
+            "/world/pendulum/bob",
+            "/actions/0",
+            "/reward/total",
+        ] {
+            assert!(text.contains(entity), "{entity} missing from rrd print");
+        }
+    }
+}
+
+#[test]
+fn reacher_replay_shows_the_arm() {
+    let tmp = TempDir::new("reacher");
+    train_tiny(
+        tmp.path(),
+        "arm",
+        &[
+            "--env",
+            "reacher",
+            "--steps",
+            "300",
+            "--set",
+            "eval_interval=0",
+        ],
+    );
+    ok(tmp.path(), &["replay", "arm", "--episodes", "2"]);
+    let rrd = tmp.path().join("arm/replay.rrd");
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    let table = ok(tmp.path(), &["eval", "arm", "--episodes", "3"]);
+    assert!(table.contains("reward_dist"), "{table}");
+    if let Some(rerun) = rerun_cli() {
+        let verify = std::process::Command::new(&rerun)
+            .args(["rrd", "verify"])
+            .arg(&rrd)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&verify.stdout).to_string()
+            + &String::from_utf8_lossy(&verify.stderr);
+        assert!(
+            verify.status.success() && text.contains("1 file verified"),
+            "{text}"
+        );
+        let print = std::process::Command::new(&rerun)
+            .args(["rrd", "print"])
+            .arg(&rrd)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&print.stdout).to_string();
+        for entity in [
+            "/world/robot/base/visual_0",
+            "/world/robot/body0",
+            "/world/robot/body0/visual_0",
+            "/world/robot/body1",
+            "/world/robot/fingertip",
+            "/world/robot/joints",
+            "/world/fingertip",
+            "/world/target",
+            "/world/fingertip_trail",
+            "/world/arena",
+            "/actions/1",
+            "/reward/reward_dist",
+            "/reward/reward_ctrl",
+            "/distance",
+        ] {
+            assert!(
+                text.contains(entity),
+                "{entity} missing from rrd print:\n{text}"
+            );
+        }
+        assert!(
+            text.contains("Capsules3D"),
+            "the links are drawn as capsules"
+        );
+    }
+}
+
+#[test]
+fn existing_run_folder_is_refused_and_untouched() {
+    let tmp = TempDir::new("refuse");
+    train_tiny(tmp.path(), "run", &["--steps", "300"]);
+    let before = snapshot(&tmp.path().join("run"));
+    let e = fails(
+        tmp.path(),
+        &["train", "--out", "run", "--steps", "300", "--quiet"],
+    );
+    assert!(
+        e.contains("run") && e.contains("--resume") && e.contains("nothing was touched"),
+        "{e}"
+    );
+    assert_eq!(before, snapshot(&tmp.path().join("run")));
+    // A folder that is not a run is not replaced even with --force.
+    std::fs::create_dir_all(tmp.path().join("mine")).unwrap();
+    std::fs::write(tmp.path().join("mine/notes.txt"), "keep me").unwrap();
+    let e = fails(
+        tmp.path(),
+        &["train", "--out", "mine", "--force", "--quiet"],
+    );
+    assert!(e.contains("not a sacsim run folder"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("mine/notes.txt")).unwrap(),
+        "keep me"
+    );
+    // --force on a run folder starts afresh.
+    train_tiny(
+        tmp.path(),
+        "run",
+        &["--steps", "300", "--force", "--seed", "3"],
+    );
+    let config = std::fs::read_to_string(tmp.path().join("run/config.toml")).unwrap();
+    assert!(config.contains("seed = 3"));
+}
+
+#[test]
+fn bad_input_gets_a_one_line_error_and_writes_nothing() {
+    let tmp = TempDir::new("bad");
+    let cases: &[(&[&str], &str)] = &[
+        (&["train", "--env", "cartpole"], "cartpole"),
+        (&["train", "--set", "no_such_key=1"], "no_such_key"),
+        (&["train", "--set", "actor_lr=-0.001"], "actor_lr"),
+        (&["train", "--set", "batch_size=2000000"], "batch_size"),
+        (&["train", "--num-envs", "0"], "num_envs"),
+        (&["train", "--set", "gamma"], "KEY=VALUE"),
+        (&["train", "--set", "hidden=big"], "hidden"),
+        (&["train", "--threads", "0"], "--threads"),
+        (&["train", "--config", "missing.toml"], "missing.toml"),
+        (&["eval", "nowhere"], "nowhere"),
+        (&["replay", "nowhere"], "nowhere"),
+        (&["train", "--resume", "nowhere"], "nowhere"),
+    ];
+    for (args, needle) in cases {
+        let e = fails(tmp.path(), args);
+        assert!(
+            e.contains(needle),
+            "sacsim {args:?}: error does not name {needle}: {e}"
+        );
+        if !e.starts_with("error: invalid value") && !e.contains("Usage") {
+            assert_eq!(
+                e.trim().lines().count(),
+                1,
+                "sacsim {args:?}: not one line: {e}"
+            );
+        }
+    }
+    // Nothing was written: no runs/ folder appeared.
+    assert!(!tmp.path().join("runs").exists());
+
+    // A config file with a bad key names the file and the key.
+    std::fs::write(tmp.path().join("bad.toml"), "gama = 0.9\n").unwrap();
+    let e = fails(tmp.path(), &["train", "--config", "bad.toml"]);
+    assert!(e.contains("bad.toml") && e.contains("gama"), "{e}");
+    std::fs::write(tmp.path().join("neg.toml"), "critic_lr = -1.0\n").unwrap();
+    let e = fails(tmp.path(), &["train", "--config", "neg.toml"]);
+    assert!(e.contains("critic_lr"), "{e}");
+
+    // A folder that is not a run.
+    std::fs::create_dir_all(tmp.path().join("foreign")).unwrap();
+    let e = fails(tmp.path(), &["eval", "foreign"]);
+    assert!(
+        e.contains("foreign") && e.contains("not a sacsim run folder"),
+        "{e}"
+    );
+
+    // Unwritable output: a path below a regular file.
+    std::fs::write(tmp.path().join("file"), "x").unwrap();
+    let e = fails(tmp.path(), &["train", "--out", "file/run", "--quiet"]);
+    assert!(e.contains("file/run"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("file")).unwrap(),
+        "x"
+    );
+
+    // Replay into a folder that does not exist.
+    train_tiny(tmp.path(), "run", &["--steps", "300"]);
+    let e = fails(tmp.path(), &["replay", "run", "--out", "no/such/dir/x.rrd"]);
+    assert!(e.contains("no/such/dir"), "{e}");
+}
+
+#[test]
+fn corrupted_checkpoint_is_reported_and_left_alone() {
+    let tmp = TempDir::new("corrupt");
+    train_tiny(tmp.path(), "run", &["--steps", "300"]);
+    let model = tmp
+        .path()
+        .join("run/checkpoints/step-000000300/model.safetensors");
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() - 100]).unwrap();
+    let before = snapshot(&tmp.path().join("run"));
+    let e = fails(tmp.path(), &["eval", "run"]);
+    assert!(
+        e.contains("model.safetensors") && e.contains("truncated"),
+        "{e}"
+    );
+    let e = fails(tmp.path(), &["train", "--resume", "run", "--quiet"]);
+    assert!(e.contains("model.safetensors"), "{e}");
+    assert_eq!(before, snapshot(&tmp.path().join("run")));
+}
+
+fn wait_for(mut cond: impl FnMut() -> bool, secs: u64) -> bool {
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(secs) {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    false
+}
+
+fn long_run(tmp: &TempDir, out: &str) -> std::process::Child {
+    let args = tiny_args(
+        out,
+        &[
+            "--steps",
+            "200000",
+            "--set",
+            "checkpoint_interval=400",
+            "--set",
+            "eval_interval=0",
+        ],
+    );
+    sacsim()
+        .args(&args)
+        .current_dir(tmp.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn ctrl_c_saves_a_final_checkpoint_and_resume_continues() {
+    let tmp = TempDir::new("sigint");
+    let child = long_run(&tmp, "run");
+    let ck = tmp.path().join("run/checkpoints");
+    assert!(
+        wait_for(|| sacsim_sac_checkpoints(&ck) >= 1, 120),
+        "no checkpoint appeared"
+    );
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted at step") && stderr.contains("--resume"),
+        "{stderr}"
+    );
+    let step: u64 = stderr
+        .split("interrupted at step ")
+        .nth(1)
+        .and_then(|s| s.split(':').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap();
+    assert!(
+        ck.join(format!("step-{step:09}/state.json")).is_file(),
+        "final checkpoint at {step}"
+    );
+    // Resume to a budget just past the interruption.
+    let target = (step + 200).to_string();
+    let out = ok(
+        tmp.path(),
+        &["train", "--resume", "run", "--steps", &target, "--quiet"],
+    );
+    assert!(out.contains(&format!("done: {target} steps")), "{out}");
+}
+
+fn sacsim_sac_checkpoints(dir: &std::path::Path) -> usize {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().starts_with("step-"))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+#[test]
+fn kill_9_leaves_a_loadable_checkpoint_and_resume_works() {
+    let tmp = TempDir::new("sigkill");
+    let mut child = long_run(&tmp, "run");
+    let ck = tmp.path().join("run/checkpoints");
+    assert!(
+        wait_for(|| sacsim_sac_checkpoints(&ck) >= 2, 120),
+        "no checkpoints appeared"
+    );
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    // Whatever the moment of the kill, the newest complete checkpoint loads.
+    let json = ok(tmp.path(), &["eval", "run", "--episodes", "2", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    let step = v["checkpoint_step"].as_u64().unwrap();
+    assert!(step >= 400);
+    let target = (step + 400).to_string();
+    let out = ok(
+        tmp.path(),
+        &["train", "--resume", "run", "--steps", &target, "--quiet"],
+    );
+    assert!(out.contains(&format!("done: {target} steps")), "{out}");
+    // The metrics file has no duplicated steps after the resume.
+    let metrics = std::fs::read_to_string(tmp.path().join("run/metrics.csv")).unwrap();
+    let steps: Vec<&str> = metrics
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    let mut dedup = steps.clone();
+    dedup.dedup();
+    assert_eq!(steps, dedup, "duplicated metric rows");
+}
+
+/// A resumed run ends with the same weights as one never interrupted.
+#[test]
+fn resume_matches_an_uninterrupted_run() {
+    let tmp = TempDir::new("resume-eq");
+    train_tiny(tmp.path(), "straight", &[]);
+    train_tiny(tmp.path(), "split", &["--steps", "300"]);
+    ok(
+        tmp.path(),
+        &[
+            "train",
+            "--resume",
+            "split",
+            "--steps",
+            "600",
+            "--quiet",
+            "--threads",
+            "1",
+        ],
+    );
+    let a = std::fs::read(
+        tmp.path()
+            .join("straight/checkpoints/step-000000600/model.safetensors"),
+    )
+    .unwrap();
+    let b = std::fs::read(
+        tmp.path()
+            .join("split/checkpoints/step-000000600/model.safetensors"),
+    )
+    .unwrap();
+    assert!(a == b, "weights differ after resume");
+    let done = ok(tmp.path(), &["train", "--resume", "split", "--quiet"]);
+    assert!(done.contains("already trained"), "{done}");
+}
+
+#[test]
+fn help_explains_every_option() {
+    let tmp = TempDir::new("help");
+    let top = ok(tmp.path(), &["--help"]);
+    for cmd in ["train", "eval", "replay", "rollout", "bench", "urdf"] {
+        assert!(top.contains(cmd), "{cmd} missing from --help");
+    }
+    let train = ok(tmp.path(), &["train", "--help"]);
+    for opt in [
+        "--env",
+        "--config",
+        "--seed",
+        "--steps",
+        "--num-envs",
+        "--threads",
+        "--out",
+        "--variant",
+        "--set",
+        "--resume",
+        "--force",
+        "--quiet",
+    ] {
+        assert!(train.contains(opt), "{opt} missing from train --help");
+    }
+    assert!(train.contains("default"), "defaults are shown");
+}
+
+#[test]
+fn value_network_variant_trains_from_the_cli() {
+    let tmp = TempDir::new("sacv");
+    train_tiny(tmp.path(), "v", &["--variant", "sac-v", "--steps", "300"]);
+    let bytes = std::fs::read(
+        tmp.path()
+            .join("v/checkpoints/step-000000300/model.safetensors"),
+    )
+    .unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(
+        text.contains("vf.fc1.weight") && text.contains("vf_target.fc1.weight"),
+        "value network saved"
+    );
+}

@@ -1,0 +1,193 @@
+//! `sacsim urdf`, `sacsim rollout` and `sacsim bench` through the real binary.
+
+mod util;
+
+use util::*;
+
+#[test]
+fn urdf_prints_links_joints_and_simulates() {
+    let tmp = TempDir::new("urdf");
+    let reacher = repo().join("assets/urdf/reacher.urdf");
+    let text = ok(tmp.path(), &["urdf", reacher.to_str().unwrap()]);
+    for s in [
+        "joint0",
+        "joint1",
+        "continuous",
+        "revolute",
+        "[-3, 3]",
+        "damping 1",
+        "dof 2",
+        "total mass 0.075398",
+    ] {
+        assert!(text.contains(s), "{s} missing:\n{text}");
+    }
+    let json: serde_json::Value = serde_json::from_str(&ok(
+        tmp.path(),
+        &["urdf", reacher.to_str().unwrap(), "--json"],
+    ))
+    .unwrap();
+    assert_eq!(json["dof"], 2);
+    assert_eq!(json["joints"][1]["name"], "joint1");
+    assert_eq!(json["joints"][1]["lower"], -3.0);
+    assert_eq!(json["joints"][0]["upper"], serde_json::Value::Null);
+    assert_eq!(json["joints"][1]["damping"], 1.0);
+    assert_eq!(
+        json["joints"][0]["axis"],
+        serde_json::json!([0.0, 0.0, 1.0])
+    );
+    assert!(
+        json["links"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|l| l == "fingertip" || l["name"] == "fingertip")
+    );
+
+    // Falling arm: released horizontal, a point mass on a 0.5 m arm reaches the bottom
+    // (q = pi/2) after K(sin 45 deg) sqrt(l / g) = 1.8541 * 0.2258 = 0.4186 s and swings up to
+    // the other horizontal (q = pi) at twice that, 0.837 s.
+    let arm = repo().join("tests/data/falling_arm.urdf");
+    let json: serde_json::Value = serde_json::from_str(&ok(
+        tmp.path(),
+        &[
+            "urdf",
+            arm.to_str().unwrap(),
+            "--simulate",
+            "1",
+            "--dt",
+            "0.001",
+            "--json",
+        ],
+    ))
+    .unwrap();
+    let traj = json["trajectory"].as_array().unwrap();
+    assert_eq!(traj.len(), 11, "every 0.1 s from 0 to 1 s");
+    assert_eq!(traj[0]["q"][0], 0.0);
+    let q = |i: usize| traj[i]["q"][0].as_f64().unwrap();
+    // q(t) = 0.5 (g / l) t^2 at first: 0.0981 at 0.1 s.
+    assert!((q(1) - 0.0981).abs() < 0.002, "{}", q(1));
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    assert!(
+        q(4) < half_pi && q(5) > half_pi,
+        "bottom between 0.4 and 0.5 s: {traj:?}"
+    );
+    let peak = (0..11).map(q).fold(0.0, f64::max);
+    assert!(
+        (peak - std::f64::consts::PI).abs() < 0.05,
+        "swings up to pi: {peak}"
+    );
+    let e = fails(tmp.path(), &["urdf", "nope.urdf"]);
+    assert!(e.contains("nope.urdf"), "{e}");
+    std::fs::write(
+        tmp.path().join("bad.urdf"),
+        "<robot name='r'><link name='a'>",
+    )
+    .unwrap();
+    let e = fails(tmp.path(), &["urdf", "bad.urdf"]);
+    assert!(e.contains("bad.urdf") && e.contains("malformed"), "{e}");
+}
+
+#[test]
+fn rollout_reproduces_the_golden_pendulum_and_tracks_the_reacher() {
+    let tmp = TempDir::new("rollout");
+    let golden = repo().join("crates/envs/tests/data/pendulum_v1.json");
+    let out = ok(
+        tmp.path(),
+        &[
+            "rollout",
+            "--env",
+            "pendulum",
+            "--cases",
+            golden.to_str().unwrap(),
+        ],
+    );
+    let ours: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let reference: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&golden).unwrap()).unwrap();
+    let (oc, rc) = (
+        ours["cases"].as_array().unwrap(),
+        reference["cases"].as_array().unwrap(),
+    );
+    assert_eq!(oc.len(), rc.len());
+    for (o, r) in oc.iter().zip(rc) {
+        for (a, b) in o["rewards"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(r["rewards"].as_array().unwrap())
+        {
+            assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-6);
+        }
+    }
+    let golden = repo().join("crates/envs/tests/data/reacher_v5_mujoco.json");
+    let out = ok(
+        tmp.path(),
+        &[
+            "rollout",
+            "--env",
+            "reacher",
+            "--cases",
+            golden.to_str().unwrap(),
+        ],
+    );
+    let ours: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let case = &ours["cases"][0];
+    assert_eq!(case["steps"].as_array().unwrap().len(), 50);
+    for k in [
+        "obs",
+        "reward",
+        "reward_dist",
+        "reward_ctrl",
+        "qpos",
+        "qvel",
+        "fingertip",
+    ] {
+        assert!(case["steps"][0].get(k).is_some(), "{k}");
+    }
+    let e = fails(
+        tmp.path(),
+        &["rollout", "--env", "reacher", "--cases", "missing.json"],
+    );
+    assert!(e.contains("missing.json"), "{e}");
+    std::fs::write(tmp.path().join("x.json"), "{\"cases\": 3}").unwrap();
+    let e = fails(
+        tmp.path(),
+        &["rollout", "--env", "pendulum", "--cases", "x.json"],
+    );
+    assert!(e.contains("x.json"), "{e}");
+}
+
+#[test]
+fn bench_commands_print_json_lines() {
+    let tmp = TempDir::new("bench");
+    let out = ok(tmp.path(), &["bench", "sac", "--repeats", "1", "--json"]);
+    let rows: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 4);
+    for r in &rows {
+        for k in [
+            "env",
+            "threads",
+            "batch",
+            "hidden",
+            "ms_per_update",
+            "gemm_gflops",
+        ] {
+            assert!(r.get(k).is_some(), "{k} missing from {r}");
+        }
+        assert!(r["ms_per_update"].as_f64().unwrap() > 0.0);
+    }
+    let out = ok(tmp.path(), &["bench", "envs", "--repeats", "1", "--json"]);
+    let rows: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2 * (1 + 4 * 2));
+    for r in &rows {
+        for k in ["env", "num_envs", "threads", "steps_per_sec"] {
+            assert!(r.get(k).is_some(), "{k} missing from {r}");
+        }
+    }
+}

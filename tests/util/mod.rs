@@ -1,0 +1,166 @@
+//! Helpers for driving the real `sacsim` binary.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub fn sacsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sacsim"))
+}
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn run(dir: &Path, args: &[&str]) -> Output {
+    sacsim()
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("sacsim runs")
+}
+
+/// Runs and expects success; returns stdout.
+pub fn ok(dir: &Path, args: &[&str]) -> String {
+    let out = run(dir, args);
+    assert!(
+        out.status.success(),
+        "sacsim {args:?} failed ({:?}):\nstdout: {}\nstderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8 output")
+}
+
+/// Runs and expects failure with a one-line error; returns stderr.
+pub fn fails(dir: &Path, args: &[&str]) -> String {
+    let out = run(dir, args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        !out.status.success(),
+        "sacsim {args:?} should fail; stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(
+        !stderr.contains("panicked"),
+        "sacsim {args:?} panicked: {stderr}"
+    );
+    stderr
+}
+
+/// A scratch folder, removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(name: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("sacsim-cli-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Settings that make a Pendulum run finish in a few seconds.
+pub const TINY: &[&str] = &[
+    "--steps",
+    "600",
+    "--set",
+    "learning_starts=200",
+    "--set",
+    "hidden=32,32",
+    "--set",
+    "batch_size=64",
+    "--set",
+    "eval_interval=300",
+    "--set",
+    "eval_episodes=3",
+    "--set",
+    "log_interval=100",
+    "--set",
+    "checkpoint_interval=300",
+    "--quiet",
+];
+
+/// `train --out OUT` with [`TINY`] settings, `extra` taking precedence (a `--steps` in
+/// `extra` replaces TINY's).
+pub fn tiny_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["train", "--out", out];
+    let mut tiny: Vec<&str> = TINY.to_vec();
+    if extra.contains(&"--steps") {
+        let i = tiny.iter().position(|a| *a == "--steps").unwrap();
+        tiny.drain(i..i + 2);
+    }
+    args.extend(tiny);
+    args.extend_from_slice(extra);
+    args
+}
+
+pub fn train_tiny(dir: &Path, out: &str, extra: &[&str]) -> String {
+    ok(dir, &tiny_args(out, extra))
+}
+
+/// Every file below `dir` with its size and content, to check that nothing changed.
+pub fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut todo = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                todo.push(p);
+            } else {
+                out.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// Decodes a PNG fully and returns its size.
+pub fn png_size(path: &Path) -> (u32, u32) {
+    let decoder = png::Decoder::new(std::fs::File::open(path).unwrap());
+    let mut reader = decoder
+        .read_info()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader
+        .next_frame(&mut buf)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    // Something was drawn: not a single flat colour.
+    assert!(
+        buf.iter().any(|&b| b != buf[0]),
+        "{} is blank",
+        path.display()
+    );
+    (info.width, info.height)
+}
+
+/// The Rerun CLI, if installed (`pip install rerun-sdk==0.36.3`). Required when CI=true.
+pub fn rerun_cli() -> Option<PathBuf> {
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|p| p.join("rerun"))
+            .find(|p| p.is_file())
+    });
+    if found.is_none() {
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI=true but the rerun CLI is not on PATH (pip install rerun-sdk==0.36.3)"
+        );
+        eprintln!(
+            "rerun CLI not on PATH: skipping the .rrd checks (pip install rerun-sdk==0.36.3)"
+        );
+    }
+    found
+}
