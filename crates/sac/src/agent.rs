@@ -137,6 +137,7 @@ pub struct Agent {
     act_ws: MlpWorkspace,
     act_obs: Vec<f32>,
     act_sample: PolicySample,
+    act_eps: Vec<f32>,
 }
 
 impl std::fmt::Debug for Agent {
@@ -221,6 +222,7 @@ impl Agent {
             act_ws: actor.workspace(1),
             act_obs: vec![0.0; obs_dim],
             act_sample: PolicySample::new(act_dim, 1),
+            act_eps: vec![0.0; act_dim],
             actor,
             critics,
             value,
@@ -272,6 +274,7 @@ impl Agent {
             self.act_ws = self.actor.workspace(rows);
             self.act_obs = vec![0.0; rows * self.obs_dim];
             self.act_sample = PolicySample::new(self.act_dim, rows);
+            self.act_eps = vec![0.0; rows * self.act_dim];
         }
     }
 
@@ -290,9 +293,9 @@ impl Agent {
         if deterministic {
             deterministic_action(out, a, rows, action);
         } else {
-            let mut eps = vec![0.0; rows * a];
-            fill_normal(&mut self.rng, &mut eps);
-            self.act_sample.sample(out, &eps, rows, bounds);
+            let eps = &mut self.act_eps[..rows * a];
+            fill_normal(&mut self.rng, eps);
+            self.act_sample.sample(out, eps, rows, bounds);
             action[..rows * a].copy_from_slice(&self.act_sample.action[..rows * a]);
         }
     }

@@ -1,4 +1,19 @@
 //! Safe wrappers over the `gemm` crate for row-major `f32` matrices.
+//!
+//! The `gemm` crate allocates its packing buffer inside every product (two small allocations);
+//! everything else of an update is preallocated. [`inside_gemm`] lets a test tell the two apart.
+
+use std::cell::Cell;
+
+thread_local! {
+    static IN_GEMM: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Whether the current thread is inside a GEMM call (for allocation-counting tests).
+#[doc(hidden)]
+pub fn inside_gemm() -> bool {
+    IN_GEMM.with(|f| f.get())
+}
 
 /// A read-only matrix view: element `(i, j)` is `data[i * rs + j * cs]`.
 #[derive(Clone, Copy)]
@@ -59,6 +74,7 @@ pub(crate) fn matmul(c: &mut [f32], a: Mat, b: Mat, accumulate: bool) {
     }
     // SAFETY: every index the kernel touches was bounds-checked above through the views' extents;
     // `c` does not alias `a` or `b` (it is a distinct `&mut`).
+    IN_GEMM.with(|f| f.set(true));
     unsafe {
         gemm::gemm(
             m,
@@ -82,6 +98,7 @@ pub(crate) fn matmul(c: &mut [f32], a: Mat, b: Mat, accumulate: bool) {
             gemm::Parallelism::None,
         );
     }
+    IN_GEMM.with(|f| f.set(false));
 }
 
 /// Measured single-thread GEMM throughput on `n x n x n` products (GFLOP/s, best of `repeats`

@@ -34,7 +34,7 @@ pub use agent::{Agent, UpdateStats};
 pub use checkpoint::{CheckpointInfo, latest_checkpoint, list_checkpoints};
 pub use config::{SacConfig, Variant};
 pub use error::SacError;
-pub use gemm::gemm_gflops;
+pub use gemm::{gemm_gflops, inside_gemm};
 pub use mlp::{LinearShape, Mlp, MlpWorkspace};
 pub use replay::{Batch, ReplayBuffer};
 pub use sacsim_envs::SimRng;
