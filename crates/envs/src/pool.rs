@@ -142,12 +142,20 @@ impl WorkerPool {
             self.shared.wake.notify_all();
         }
         work(&self.shared, job);
+        let mut spins = 0u32;
         while self.shared.done.load(Ordering::Acquire) < tasks {
-            std::hint::spin_loop();
+            // Spin briefly, then give the core away: on a busy machine the worker we wait for
+            // may need it.
+            if spins < 1 << 12 {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
         }
         *self.shared.job.lock().expect("pool lock") = None;
         while self.shared.active.load(Ordering::Acquire) > 0 {
-            std::hint::spin_loop();
+            std::thread::yield_now();
         }
     }
 }

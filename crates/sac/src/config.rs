@@ -118,7 +118,8 @@ impl SacConfig {
     ///
     /// - Pendulum: 128x128 networks, learning rates 1e-3, 2,000 random steps, 20,000 steps in
     ///   all (SB3 zoo uses 256x256, lr 1e-3, 20,000 steps).
-    /// - Reacher: 256x256 networks, learning rates 3e-4, 5,000 random steps, 200,000 steps.
+    /// - Reacher: 128x128 networks, learning rates 1e-3, 1,000 random steps, 200,000 steps
+    ///   (256x256 with 3e-4 learned no better in 200,000 steps, at four times the cost).
     pub fn preset(env: EnvKind) -> Self {
         let base = SacConfig {
             env,
@@ -170,7 +171,11 @@ impl SacConfig {
             },
             EnvKind::Reacher => SacConfig {
                 total_steps: 200_000,
-                learning_starts: 5_000,
+                learning_starts: 1_000,
+                hidden: vec![128, 128],
+                actor_lr: 1e-3,
+                critic_lr: 1e-3,
+                alpha_lr: 1e-3,
                 target_entropy: -2.0,
                 eval_interval: 10_000,
                 ..base
