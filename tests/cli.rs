@@ -502,7 +502,37 @@ fn help_explains_every_option() {
 #[test]
 fn value_network_variant_trains_from_the_cli() {
     let tmp = TempDir::new("sacv");
-    train_tiny(tmp.path(), "v", &["--variant", "sac-v", "--steps", "300"]);
+    train_tiny(
+        tmp.path(),
+        "v",
+        &[
+            "--variant",
+            "sac-v",
+            "--steps",
+            "300",
+            "--rerun",
+            "metrics.rrd",
+        ],
+    );
+    // Training metrics streamed to a Rerun recording as well.
+    if let Some(rerun) = rerun_cli() {
+        let print = std::process::Command::new(&rerun)
+            .args(["rrd", "print", "metrics.rrd"])
+            .current_dir(tmp.path())
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&print.stdout).to_string();
+        for entity in [
+            "/charts/episode_return",
+            "/losses/critic",
+            "/eval/episode_return",
+        ] {
+            assert!(
+                text.contains(entity),
+                "{entity} missing from the metrics recording:\n{text}"
+            );
+        }
+    }
     let bytes = std::fs::read(
         tmp.path()
             .join("v/checkpoints/step-000000300/model.safetensors"),
