@@ -107,23 +107,9 @@ fn tiny_run_end_to_end() {
     );
     assert!(out.contains("p.rrd"), "{out}");
     if let Some(rerun) = rerun_cli() {
-        let verify = std::process::Command::new(&rerun)
-            .args(["rrd", "verify", "p.rrd"])
-            .current_dir(tmp.path())
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&verify.stdout).to_string()
-            + &String::from_utf8_lossy(&verify.stderr);
-        assert!(
-            verify.status.success() && text.contains("1 file verified"),
-            "{text}"
-        );
-        let print = std::process::Command::new(&rerun)
-            .args(["rrd", "print", "p.rrd"])
-            .current_dir(tmp.path())
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&print.stdout).to_string();
+        let p = tmp.path().join("p.rrd");
+        rrd_verify(&rerun, &p);
+        let text = rrd_print(&rerun, &p);
         for entity in [
             "/world/pendulum/rod",
             "/world/pendulum/bob",
@@ -156,23 +142,8 @@ fn reacher_replay_shows_the_arm() {
     let table = ok(tmp.path(), &["eval", "arm", "--episodes", "3"]);
     assert!(table.contains("reward_dist"), "{table}");
     if let Some(rerun) = rerun_cli() {
-        let verify = std::process::Command::new(&rerun)
-            .args(["rrd", "verify"])
-            .arg(&rrd)
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&verify.stdout).to_string()
-            + &String::from_utf8_lossy(&verify.stderr);
-        assert!(
-            verify.status.success() && text.contains("1 file verified"),
-            "{text}"
-        );
-        let print = std::process::Command::new(&rerun)
-            .args(["rrd", "print"])
-            .arg(&rrd)
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&print.stdout).to_string();
+        rrd_verify(&rerun, &rrd);
+        let text = rrd_print(&rerun, &rrd);
         for entity in [
             "/world/robot/base/visual_0",
             "/world/robot/body0",
@@ -516,12 +487,9 @@ fn value_network_variant_trains_from_the_cli() {
     );
     // Training metrics streamed to a Rerun recording as well.
     if let Some(rerun) = rerun_cli() {
-        let print = std::process::Command::new(&rerun)
-            .args(["rrd", "print", "metrics.rrd"])
-            .current_dir(tmp.path())
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&print.stdout).to_string();
+        let file = tmp.path().join("metrics.rrd");
+        rrd_verify(&rerun, &file);
+        let text = rrd_print(&rerun, &file);
         for entity in [
             "/charts/episode_return",
             "/losses/critic",

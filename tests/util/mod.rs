@@ -164,3 +164,31 @@ pub fn rerun_cli() -> Option<PathBuf> {
     }
     found
 }
+
+/// `rerun rrd verify FILE`: asserts success and that one file was verified (the CLI exits 0 on a
+/// file that is not an RRD at all, so the text is checked too).
+pub fn rrd_verify(rerun: &Path, file: &Path) {
+    let out = Command::new(rerun)
+        .args(["rrd", "verify"])
+        .arg(file)
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && text.contains("1 file verified"),
+        "{}: {text}",
+        file.display()
+    );
+}
+
+/// `rerun rrd print FILE`: the listing of the recording's chunks and entities.
+pub fn rrd_print(rerun: &Path, file: &Path) -> String {
+    let out = Command::new(rerun)
+        .args(["rrd", "print"])
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "rerun rrd print {}", file.display());
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}

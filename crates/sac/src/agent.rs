@@ -425,16 +425,7 @@ impl Agent {
             }
             self.actor_backward(&batch.obs, b);
             // 4. Temperature toward the entropy target.
-            let log_prob = &self.sample_pi.log_prob[..b];
-            stats.entropy = -log_prob.iter().sum::<f32>() / b as f32;
-            if self.config.autotune {
-                let (loss, grad) =
-                    alpha_loss(self.log_alpha, log_prob, self.config.target_entropy as f32);
-                stats.alpha_loss = loss;
-                let mut p = [self.log_alpha];
-                self.alpha_adam.step(&mut p, &[grad]);
-                self.log_alpha = p[0];
-            }
+            self.temperature_step(b, &mut stats);
         }
 
         // 5. Polyak averaging of the target critics.
@@ -452,10 +443,9 @@ impl Agent {
         stats
     }
 
-    /// Backward of the actor loss: through each critic to its action input (one task each),
-    /// through the tanh-Gaussian head, then through the actor; one Adam step.
+    /// Backward of the actor loss through each critic to its action input (one task each), then
+    /// the actor step.
     fn actor_backward(&mut self, obs: &[f32], b: usize) {
-        let (od, ad) = (self.obs_dim, self.act_dim);
         {
             let critics = &self.critics;
             let (s_pi, d_q) = (&self.s_pi, &self.d_q);
@@ -466,6 +456,28 @@ impl Agent {
                     .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
             });
         }
+        self.actor_step(obs, b);
+    }
+
+    /// Entropy estimate, and one Adam step of `log_alpha` toward the entropy target when the
+    /// temperature is learned.
+    fn temperature_step(&mut self, b: usize, stats: &mut UpdateStats) {
+        let log_prob = &self.sample_pi.log_prob[..b];
+        stats.entropy = -log_prob.iter().sum::<f32>() / b as f32;
+        if self.config.autotune {
+            let (loss, grad) =
+                alpha_loss(self.log_alpha, log_prob, self.config.target_entropy as f32);
+            stats.alpha_loss = loss;
+            let mut p = [self.log_alpha];
+            self.alpha_adam.step(&mut p, &[grad]);
+            self.log_alpha = p[0];
+        }
+    }
+
+    /// Given each critic's input gradient of the actor loss: sums their action columns, goes
+    /// back through the tanh-Gaussian head and the actor, and takes one Adam step.
+    fn actor_step(&mut self, obs: &[f32], b: usize) {
+        let (od, ad) = (self.obs_dim, self.act_dim);
         {
             let c0 = self.critics[0].lock().expect("lock");
             let c1 = self.critics[1].lock().expect("lock");
@@ -596,42 +608,17 @@ impl Agent {
             stats.critic_loss = c0.loss + c1.loss;
             stats.q_mean = (c0.q.iter().chain(&c1.q).sum::<f32>()) / (2 * b) as f32;
             stats.value_loss = value.lock().expect("lock").loss;
-            let w = od + ad;
-            for i in 0..b {
-                for j in 0..ad {
-                    self.d_action[i * ad + j] = c0.dx[i * w + od + j] + c1.dx[i * w + od + j];
-                }
-            }
         }
         // 3. Actor.
-        self.sample_pi
-            .backward(&self.d_action, &self.d_log_prob, b, &mut self.d_out);
-        self.actor.backward(
-            &batch.obs,
-            b,
-            &mut self.actor_ws[1],
-            &self.d_out[..b * 2 * ad],
-            Some(&mut self.actor_grads),
-            None,
-        );
-        self.actor_adam
-            .step(&mut self.actor.params, &self.actor_grads);
+        self.actor_step(&batch.obs, b);
         // 4. Temperature (fixed unless autotune is on).
-        let log_prob = &self.sample_pi.log_prob[..b];
-        stats.entropy = -log_prob.iter().sum::<f32>() / b as f32;
-        if self.config.autotune {
-            let (loss, grad) =
-                alpha_loss(self.log_alpha, log_prob, self.config.target_entropy as f32);
-            stats.alpha_loss = loss;
-            let mut p = [self.log_alpha];
-            self.alpha_adam.step(&mut p, &[grad]);
-            self.log_alpha = p[0];
-        }
+        self.temperature_step(b, &mut stats);
         // 5. Polyak averaging of the target value network.
         if self
             .updates
             .is_multiple_of(self.config.target_update_interval)
         {
+            let value = self.value.as_ref().expect("value variant");
             let mut v = value.lock().expect("lock");
             let v = &mut *v;
             v.target.polyak_from(&v.net, self.config.tau as f32);

@@ -260,21 +260,20 @@ impl Trainer {
         ));
         let mut adam_steps = BTreeMap::new();
         adam_steps.insert("actor".to_string(), agent.actor_adam.t);
+        let mut add = |net: &Mlp, target: &Mlp, adam: &Adam| {
+            model.extend(network_tensors(net, &net.params, ""));
+            model.extend(network_tensors(target, &target.params, ""));
+            optim.extend(network_tensors(net, &adam.m, ".exp_avg"));
+            optim.extend(network_tensors(net, &adam.v, ".exp_avg_sq"));
+            adam_steps.insert(net.name().to_string(), adam.t);
+        };
         for c in &agent.critics {
             let c = c.lock().expect("lock");
-            model.extend(network_tensors(&c.net, &c.net.params, ""));
-            model.extend(network_tensors(&c.target, &c.target.params, ""));
-            optim.extend(network_tensors(&c.net, &c.adam.m, ".exp_avg"));
-            optim.extend(network_tensors(&c.net, &c.adam.v, ".exp_avg_sq"));
-            adam_steps.insert(c.net.name().to_string(), c.adam.t);
+            add(&c.net, &c.target, &c.adam);
         }
         if let Some(v) = &agent.value {
             let v = v.lock().expect("lock");
-            model.extend(network_tensors(&v.net, &v.net.params, ""));
-            model.extend(network_tensors(&v.target, &v.target.params, ""));
-            optim.extend(network_tensors(&v.net, &v.adam.m, ".exp_avg"));
-            optim.extend(network_tensors(&v.net, &v.adam.v, ".exp_avg_sq"));
-            adam_steps.insert(v.net.name().to_string(), v.adam.t);
+            add(&v.net, &v.target, &v.adam);
         }
         model.push(("log_alpha".into(), vec![1], le_bytes(&[agent.log_alpha])));
         let mut files = BTreeMap::new();
@@ -453,21 +452,21 @@ impl Trainer {
             &mut agent.actor_adam,
             steps("actor"),
         )?;
+        let load_unit =
+            |net: &mut Mlp, target: &mut Mlp, adam: &mut Adam| -> Result<(), SacError> {
+                load_network(&model, &model_path, net, |n| &mut n.params, "")?;
+                load_network(&model, &model_path, target, |n| &mut n.params, "")?;
+                load_adam(&optim, &optim_path, net, adam, steps(net.name()))
+            };
         for c in &agent.critics {
             let mut c = c.lock().expect("lock");
             let c = &mut *c;
-            load_network(&model, &model_path, &mut c.net, |n| &mut n.params, "")?;
-            load_network(&model, &model_path, &mut c.target, |n| &mut n.params, "")?;
-            let t = steps(c.net.name());
-            load_adam(&optim, &optim_path, &c.net, &mut c.adam, t)?;
+            load_unit(&mut c.net, &mut c.target, &mut c.adam)?;
         }
         if let Some(v) = &agent.value {
             let mut v = v.lock().expect("lock");
             let v = &mut *v;
-            load_network(&model, &model_path, &mut v.net, |n| &mut n.params, "")?;
-            load_network(&model, &model_path, &mut v.target, |n| &mut n.params, "")?;
-            let t = steps(v.net.name());
-            load_adam(&optim, &optim_path, &v.net, &mut v.adam, t)?;
+            load_unit(&mut v.net, &mut v.target, &mut v.adam)?;
         }
         let mut la = [0.0f32];
         load_tensor(&model, &model_path, "log_alpha", &[1], &mut la)?;
