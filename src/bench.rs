@@ -280,18 +280,18 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
             );
         } else {
             println!(
-                "seed {seed}: final eval {final_eval:.1} (100 episodes: {:.1}); first >= {threshold} at {} ; worst eval after that {}; total {total:.1}s",
+                "seed {seed}: final eval {final_eval:.2} (100 episodes: {:.2}); first >= {threshold} at {}; worst eval after that {}; total {total:.1}s",
                 big.mean(),
                 first.map_or("never".to_string(), |f| format!(
                     "step {} ({:.1}s)",
                     f.0, f.2
                 )),
-                after_first_min.map_or("-".to_string(), |m| format!("{m:.1}")),
+                after_first_min.map_or("-".to_string(), |m| format!("{m:.2}")),
             );
             let curve_text: Vec<String> = curve
                 .points
                 .iter()
-                .map(|p| format!("{}:{:.0}", p.0, p.1))
+                .map(|p| format!("{}:{:.2}", p.0, p.1))
                 .collect();
             println!("  curve {}", curve_text.join(" "));
         }
