@@ -649,11 +649,19 @@ impl Agent {
         out
     }
 
-    /// Whether every parameter of every network is finite; else the first bad network's name.
+    /// The name of the first network with a non-finite parameter, if any.
     pub fn first_non_finite_network(&self) -> Option<String> {
-        self.networks()
-            .into_iter()
-            .find(|n| !n.is_finite())
-            .map(|n| n.name().to_string())
+        let bad = |n: &Mlp| (!n.is_finite()).then(|| n.name().to_string());
+        if let Some(name) = bad(&self.actor) {
+            return Some(name);
+        }
+        for c in &self.critics {
+            let c = c.lock().expect("lock");
+            if let Some(name) = bad(&c.net).or_else(|| bad(&c.target)) {
+                return Some(name);
+            }
+        }
+        let v = self.value.as_ref()?.lock().expect("lock");
+        bad(&v.net).or_else(|| bad(&v.target))
     }
 }
