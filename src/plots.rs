@@ -80,9 +80,13 @@ where
     DB::ErrorType: 'static,
 {
     let ((x0, x1), (y0, y1)) = bounds(series);
+    // Enough decimals to tell the tick labels apart, no more.
+    let decimals = (2.0 - (y1 - y0).log10().floor()).clamp(0.0, 4.0) as usize;
+    let y_format = move |y: &f64| format!("{y:.decimals$}");
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 26))
         .margin(12)
+        .margin_right(40)
         .x_label_area_size(50)
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)
@@ -91,7 +95,7 @@ where
         .configure_mesh()
         .x_labels(6)
         .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.3}"))
+        .y_label_formatter(&y_format)
         .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 16))
@@ -163,6 +167,7 @@ where
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 24))
         .margin(12)
+        .margin_right(40)
         .x_label_area_size(50)
         .y_label_area_size(70)
         .build_cartesian_2d(lo..hi, 0.0..ymax)
