@@ -512,3 +512,38 @@ fn value_network_variant_trains_from_the_cli() {
         "value network saved"
     );
 }
+
+#[test]
+fn vectorised_training_from_the_cli() {
+    let tmp = TempDir::new("vec");
+    let out = train_tiny(
+        tmp.path(),
+        "v",
+        &["--num-envs", "3", "--steps", "300", "--threads", "2"],
+    );
+    assert!(out.contains("done: 300 steps"), "{out}");
+    let config = std::fs::read_to_string(tmp.path().join("v/config.toml")).unwrap();
+    assert!(config.contains("num_envs = 3"), "{config}");
+    assert!(
+        tmp.path()
+            .join("v/checkpoints/step-000000300/state.json")
+            .is_file()
+    );
+    // The same run on one thread gives the same weights.
+    train_tiny(
+        tmp.path(),
+        "w",
+        &["--num-envs", "3", "--steps", "300", "--threads", "1"],
+    );
+    let a = std::fs::read(
+        tmp.path()
+            .join("v/checkpoints/step-000000300/model.safetensors"),
+    )
+    .unwrap();
+    let b = std::fs::read(
+        tmp.path()
+            .join("w/checkpoints/step-000000300/model.safetensors"),
+    )
+    .unwrap();
+    assert!(a == b, "weights depend on --threads");
+}
