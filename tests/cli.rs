@@ -217,6 +217,7 @@ fn bad_input_gets_a_one_line_error_and_writes_nothing() {
         (&["train", "--set", "actor_lr=-0.001"], "actor_lr"),
         (&["train", "--set", "batch_size=2000000"], "batch_size"),
         (&["train", "--num-envs", "0"], "num_envs"),
+        (&["train", "--steps", "0"], "total_steps"),
         (&["train", "--set", "gamma"], "KEY=VALUE"),
         (&["train", "--set", "hidden=big"], "hidden"),
         (&["train", "--threads", "0"], "--threads"),

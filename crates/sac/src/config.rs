@@ -309,6 +309,12 @@ impl SacConfig {
                 format!("is {}: expected a number in (0, 1]", self.tau),
             );
         }
+        if self.total_steps == 0 {
+            return bad(
+                "total_steps",
+                "is 0: expected at least 1 environment step".into(),
+            );
+        }
         if self.num_envs == 0 {
             return bad("num_envs", "is 0: expected at least 1".into());
         }
