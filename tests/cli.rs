@@ -248,8 +248,14 @@ fn bad_input_gets_a_one_line_error_and_writes_nothing() {
     let e = fails(tmp.path(), &["train", "--config", "bad.toml"]);
     assert!(e.contains("bad.toml") && e.contains("gama"), "{e}");
     std::fs::write(tmp.path().join("arm.toml"), "env = \"reacher\"\n").unwrap();
-    let e = fails(tmp.path(), &["train", "--config", "arm.toml", "--env", "pendulum"]);
-    assert!(e.contains("arm.toml") && e.contains("reacher") && e.contains("pendulum"), "{e}");
+    let e = fails(
+        tmp.path(),
+        &["train", "--config", "arm.toml", "--env", "pendulum"],
+    );
+    assert!(
+        e.contains("arm.toml") && e.contains("reacher") && e.contains("pendulum"),
+        "{e}"
+    );
     std::fs::write(tmp.path().join("neg.toml"), "critic_lr = -1.0\n").unwrap();
     let e = fails(tmp.path(), &["train", "--config", "neg.toml"]);
     assert!(e.contains("critic_lr"), "{e}");
