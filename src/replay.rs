@@ -120,10 +120,9 @@ fn log_scalar(rec: &RecordingStream, path: &str, v: f64) -> Result<()> {
 fn act(agent: &mut Agent, obs: &[f64], low: &[f64], high: &[f64]) -> Vec<f64> {
     let mut a = vec![0.0f32; low.len()];
     agent.act(obs, 1, true, &mut a);
-    a.iter()
-        .enumerate()
-        .map(|(j, &x)| low[j] + (x as f64 + 1.0) * 0.5 * (high[j] - low[j]))
-        .collect()
+    let mut out = vec![0.0; low.len()];
+    sacsim_sac::scale_actions(&a, low, high, &mut out);
+    out
 }
 
 fn replay_reacher(

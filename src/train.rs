@@ -213,13 +213,10 @@ pub fn run(args: TrainArgs) -> Result<i32> {
         );
         return Ok(0);
     }
-    let space = {
-        let envs = sacsim_sac::make_config_envs(&config, 1)?;
-        envs[0].action_space().clone()
-    };
+    let (low, high) = trainer.action_bounds();
     let mut actions = resumed_at
         .and_then(|_| ActionHistograms::load(&dir.join(ACTIONS)))
-        .unwrap_or_else(|| ActionHistograms::new(&space.low, &space.high, config.total_steps));
+        .unwrap_or_else(|| ActionHistograms::new(low, high, config.total_steps));
     let late_from = config.total_steps - config.total_steps / 10;
     if actions.late_from != late_from {
         // The budget changed on resume: the "late" window moves to the new last tenth.

@@ -120,9 +120,6 @@ pub fn check_env(make: &dyn Fn() -> Box<dyn Env>, max_steps: usize) -> Result<()
                 ta.info.truncated
             ));
         }
-        if ta.info.terminated && ta.info.truncated {
-            // Allowed by Gymnasium, but our envs never terminate; a real env may.
-        }
     }
     // A rejected action leaves the env unchanged: the next good step matches the twin's.
     a.reset(Some(9));

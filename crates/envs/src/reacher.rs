@@ -183,7 +183,11 @@ impl Reacher {
 
     /// Writes the observation of the current state.
     pub fn observe(&self, obs: &mut [f64]) {
-        let d = self.distance_vector();
+        self.observe_with(self.distance_vector(), obs);
+    }
+
+    /// Writes the observation given the fingertip-minus-target vector `d`.
+    fn observe_with(&self, d: [f64; 3], obs: &mut [f64]) {
         let (s0, c0) = self.q[0].sin_cos();
         let (s1, c1) = self.q[1].sin_cos();
         obs.copy_from_slice(&[
@@ -262,7 +266,7 @@ impl Env for Reacher {
         let reward_ctrl = -REACHER_CTRL_WEIGHT * (action[0] * action[0] + action[1] * action[1]);
         terms[0] = reward_dist;
         terms[1] = reward_ctrl;
-        self.observe(obs);
+        self.observe_with(d, obs);
         Ok(StepInfo {
             reward: reward_dist + reward_ctrl,
             terminated: false,

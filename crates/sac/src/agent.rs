@@ -400,12 +400,7 @@ impl Agent {
             });
         }
         let mut stats = UpdateStats::default();
-        {
-            let c0 = self.critics[0].lock().expect("lock");
-            let c1 = self.critics[1].lock().expect("lock");
-            stats.critic_loss = c0.loss + c1.loss;
-            stats.q_mean = (c0.q.iter().chain(&c1.q).sum::<f32>()) / (2 * b) as f32;
-        }
+        self.critic_stats(b, &mut stats);
 
         // 3. Actor: mean(alpha log pi(a~|s) - min Q(s, a~)), through both critics to the action.
         if update_actor {
@@ -457,6 +452,14 @@ impl Agent {
             });
         }
         self.actor_step(obs, b);
+    }
+
+    /// The critics' summed loss and mean Q value on the minibatch.
+    fn critic_stats(&self, b: usize, stats: &mut UpdateStats) {
+        let c0 = self.critics[0].lock().expect("lock");
+        let c1 = self.critics[1].lock().expect("lock");
+        stats.critic_loss = c0.loss + c1.loss;
+        stats.q_mean = (c0.q.iter().chain(&c1.q).sum::<f32>()) / (2 * b) as f32;
     }
 
     /// Entropy estimate, and one Adam step of `log_alpha` toward the entropy target when the
@@ -602,13 +605,8 @@ impl Agent {
                 }
             });
         }
-        {
-            let c0 = self.critics[0].lock().expect("lock");
-            let c1 = self.critics[1].lock().expect("lock");
-            stats.critic_loss = c0.loss + c1.loss;
-            stats.q_mean = (c0.q.iter().chain(&c1.q).sum::<f32>()) / (2 * b) as f32;
-            stats.value_loss = value.lock().expect("lock").loss;
-        }
+        self.critic_stats(b, &mut stats);
+        stats.value_loss = value.lock().expect("lock").loss;
         // 3. Actor.
         self.actor_step(&batch.obs, b);
         // 4. Temperature (fixed unless autotune is on).

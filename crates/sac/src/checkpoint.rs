@@ -232,7 +232,7 @@ impl Trainer {
     /// (for evaluation) and drop it.
     pub fn save_checkpoint(&self, run_dir: &Path) -> Result<PathBuf, SacError> {
         if let Some(d) = &self.diverged {
-            return Err(err(run_dir, format!("not saved: {d}")));
+            return Err(err(run_dir, format!("not saved: {}", d.error())));
         }
         self.check_parameters()?;
         let root = run_dir.join("checkpoints");

@@ -40,4 +40,5 @@ pub use replay::{Batch, ReplayBuffer};
 pub use sacsim_envs::SimRng;
 pub use trainer::{
     Callback, EnvFactory, EvalResult, LogRow, Trainer, evaluate_policy, make_config_envs,
+    scale_actions,
 };

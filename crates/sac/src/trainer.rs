@@ -108,7 +108,8 @@ impl Callback for () {}
 #[derive(Debug, Default, Clone)]
 struct Accumulator {
     updates: u64,
-    stats: [f64; 6],
+    /// Sums of critic loss, value loss and Q mean.
+    stats: [f64; 3],
     actor_updates: u64,
     actor: [f64; 3],
     episodes: u64,
@@ -116,16 +117,15 @@ struct Accumulator {
     lengths: f64,
     env_steps: u64,
     since: Option<Instant>,
-    updates_at_start: u64,
 }
 
 impl Accumulator {
     fn add(&mut self, s: &UpdateStats, actor_updated: bool) {
         self.updates += 1;
-        for (a, v) in
-            self.stats
-                .iter_mut()
-                .zip([s.critic_loss, s.value_loss, s.q_mean, s.alpha, 0.0, 0.0])
+        for (a, v) in self
+            .stats
+            .iter_mut()
+            .zip([s.critic_loss, s.value_loss, s.q_mean])
         {
             *a += v as f64;
         }
@@ -139,6 +139,48 @@ impl Accumulator {
                 *a += v as f64;
             }
         }
+    }
+}
+
+/// Where and how training diverged, kept so the trainer keeps refusing to go on or save.
+#[derive(Debug, Clone)]
+pub(crate) struct Diverged {
+    step: u64,
+    update: u64,
+    quantity: String,
+}
+
+impl Diverged {
+    fn from_error(e: &SacError) -> Option<Self> {
+        match e {
+            SacError::Diverged {
+                step,
+                update,
+                quantity,
+            } => Some(Diverged {
+                step: *step,
+                update: *update,
+                quantity: quantity.clone(),
+            }),
+            _ => None,
+        }
+    }
+
+    pub(crate) fn error(&self) -> SacError {
+        SacError::Diverged {
+            step: self.step,
+            update: self.update,
+            quantity: self.quantity.clone(),
+        }
+    }
+}
+
+/// Maps policy actions in `[-1, 1]` (rows of `low.len()` values) to the bounds `[low, high]`.
+pub fn scale_actions(normalized: &[f32], low: &[f64], high: &[f64], out: &mut [f64]) {
+    let ad = low.len();
+    for (k, (e, a)) in out.iter_mut().zip(normalized).enumerate() {
+        let j = k % ad;
+        *e = low[j] + (*a as f64 + 1.0) * 0.5 * (high[j] - low[j]);
     }
 }
 
@@ -164,7 +206,7 @@ pub struct Trainer {
     pub(crate) updates_owed: f64,
     pub(crate) last_eval: Option<f64>,
     /// Set when training diverged: the state is no longer worth saving.
-    pub(crate) diverged: Option<String>,
+    pub(crate) diverged: Option<Diverged>,
     acc: Accumulator,
     started: Instant,
     obs_prev: Vec<f64>,
@@ -276,18 +318,9 @@ impl Trainer {
         self.env_steps >= self.config.total_steps
     }
 
-    /// Maps policy actions in `[-1, 1]` to the environment's bounds.
-    fn scale_actions(&mut self) {
-        let ad = self.low.len();
-        for (k, (e, a)) in self
-            .action_env
-            .iter_mut()
-            .zip(&self.action_norm)
-            .enumerate()
-        {
-            let j = k % ad;
-            *e = self.low[j] + (*a as f64 + 1.0) * 0.5 * (self.high[j] - self.low[j]);
-        }
+    /// The environment's action bounds `(low, high)`.
+    pub fn action_bounds(&self) -> (&[f64], &[f64]) {
+        (&self.low, &self.high)
     }
 
     /// One vectorised step, its transitions stored, and the updates it pays for.
@@ -300,7 +333,12 @@ impl Trainer {
             self.agent
                 .act(self.venv.obs(), n, false, &mut self.action_norm);
         }
-        self.scale_actions();
+        scale_actions(
+            &self.action_norm,
+            &self.low,
+            &self.high,
+            &mut self.action_env,
+        );
         cb.on_actions(self.env_steps, &self.action_env);
         self.obs_prev.copy_from_slice(self.venv.obs());
         self.venv.step(&self.action_env)?;
@@ -381,7 +419,6 @@ impl Trainer {
             .max(1e-9);
         let per = |x: f64, n: u64| if n > 0 { x / n as f64 } else { f64::NAN };
         self.acc.since = Some(now);
-        self.acc.updates_at_start = self.agent.updates();
         LogRow {
             step: self.env_steps,
             updates: self.agent.updates(),
@@ -410,19 +447,12 @@ impl Trainer {
             self.acc.since = Some(Instant::now());
         }
         if let Some(d) = &self.diverged {
-            return Err(SacError::Checkpoint {
-                path: std::path::PathBuf::new(),
-                message: format!(
-                    "training already diverged ({d}); resume from the last checkpoint"
-                ),
-            });
+            return Err(d.error());
         }
         while self.env_steps < until {
             let before = self.env_steps;
             if let Err(e) = self.step(cb) {
-                if matches!(e, SacError::Diverged { .. }) {
-                    self.diverged = Some(e.to_string());
-                }
+                self.diverged = Diverged::from_error(&e);
                 return Err(e);
             }
             let mut stop = false;
@@ -433,7 +463,7 @@ impl Trainer {
             }
             if crossed(before, self.env_steps, self.config.log_interval) {
                 if let Err(e) = self.check_parameters() {
-                    self.diverged = Some(e.to_string());
+                    self.diverged = Diverged::from_error(&e);
                     return Err(e);
                 }
                 let row = self.log_row();
@@ -490,10 +520,7 @@ pub fn evaluate_policy(
     let mut env_action = vec![0.0f64; n * ad];
     while done.iter().take(episodes).any(|d| !d) {
         agent.act(venv.obs(), n, true, &mut action);
-        for (k, (e, a)) in env_action.iter_mut().zip(&action).enumerate() {
-            let j = k % ad;
-            *e = low[j] + (*a as f64 + 1.0) * 0.5 * (high[j] - low[j]);
-        }
+        scale_actions(&action, low, high, &mut env_action);
         venv.step(&env_action)
             .expect("policy actions are finite and of the right size");
         for i in 0..n {
