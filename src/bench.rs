@@ -215,8 +215,11 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
     let mut finals = Vec::new();
     let mut times = Vec::new();
     let mut solved = 0;
+    let mut solved_10 = 0;
     for &seed in &seeds {
-        let mut config = SacConfig::preset(env);
+        let variant = sacsim_sac::variant_override(args.set.iter().map(String::as_str))?
+            .unwrap_or(sacsim_sac::Variant::Sac);
+        let mut config = SacConfig::preset_for(env, variant);
         config.seed = seed;
         for kv in &args.set {
             let (k, v) = kv
@@ -249,11 +252,17 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
             steps_done,
             &space.low,
             &space.high,
-        );
-        if final_eval >= threshold {
+        )?;
+        // The criterion: the final policy over 100 fresh episodes. The last 10-episode
+        // evaluation during training is printed beside it (it is noisier).
+        let passed = big.mean() >= threshold;
+        if passed {
             solved += 1;
         }
-        finals.push(final_eval);
+        if final_eval >= threshold {
+            solved_10 += 1;
+        }
+        finals.push(big.mean());
         if let Some(f) = first {
             times.push(f.2);
         }
@@ -271,6 +280,7 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
                 json!({
                     "env": env.name(), "seed": seed, "threshold": threshold,
                     "final_eval": final_eval, "final_eval_100": big.mean(),
+                    "criterion": "final_eval_100 >= threshold", "solved": passed,
                     "first_step_at_threshold": first.map(|f| f.0),
                     "seconds_to_threshold": first.map(|f| f.2),
                     "min_eval_after_threshold": after_first_min,
@@ -280,8 +290,14 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
             );
         } else {
             println!(
-                "seed {seed}: final eval {final_eval:.2} (100 episodes: {:.2}); first >= {threshold} at {}; worst eval after that {}; total {total:.1}s",
+                "seed {seed}: {} (final policy over 100 episodes {:.2}; last 10-episode eval {final_eval:.2}, {}); first 10-episode eval >= {threshold} at {}; worst eval after that {}; total {total:.1}s",
+                if passed { "SOLVED" } else { "NOT SOLVED" },
                 big.mean(),
+                if final_eval >= threshold {
+                    "at or above"
+                } else {
+                    "below"
+                },
                 first.map_or("never".to_string(), |f| format!(
                     "step {} ({:.1}s)",
                     f.0, f.2
@@ -298,8 +314,9 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
     }
     if !args.json {
         println!(
-            "{}: {solved}/{} seeds at or above {threshold} at the end; median final eval {:.1}; median time to first reach it {}",
+            "{}: {solved}/{} seeds solved (criterion: the final policy's mean return over 100 episodes >= {threshold}); {solved_10}/{} by the last 10-episode evaluation; median 100-episode return {:.1}; median time to a first 10-episode eval >= {threshold} {}",
             env.name(),
+            seeds.len(),
             seeds.len(),
             median(finals.clone()),
             if times.is_empty() {

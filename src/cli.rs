@@ -1,3 +1,5 @@
+//! The command line: every subcommand's arguments, with their defaults and help.
+
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};

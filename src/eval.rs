@@ -64,7 +64,7 @@ pub fn evaluate_run(
         steps_done,
         &space.low,
         &space.high,
-    ))
+    )?)
 }
 
 pub fn run(args: EvalArgs) -> Result<i32> {

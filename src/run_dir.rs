@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! runs/<env>-<variant>-s<seed>-<YYYYmmdd-HHMMSS>/
+//!   run.json           the marker only sacsim writes: run-folder format and sacsim version
 //!   config.toml        every hyperparameter, resolved
 //!   metrics.csv        one row per logging interval
 //!   evals.csv          one row per evaluation
@@ -17,6 +18,10 @@ use anyhow::{Context, Result, bail};
 use sacsim_sac::{EvalResult, LogRow, SacConfig};
 
 pub const CONFIG: &str = "config.toml";
+/// The marker that makes a folder a sacsim run folder (and so replaceable by `--force`).
+pub const MARKER: &str = "run.json";
+/// The run-folder layout version written into the marker.
+pub const RUN_FORMAT: u32 = 1;
 pub const METRICS: &str = "metrics.csv";
 pub const EVALS: &str = "evals.csv";
 pub const ACTIONS: &str = "actions.json";
@@ -57,13 +62,62 @@ pub fn default_run_dir(config: &SacConfig) -> PathBuf {
     ))
 }
 
-/// Whether `dir` looks like a sacsim run folder.
-pub fn is_run_dir(dir: &Path) -> bool {
-    dir.join(CONFIG).is_file()
+/// The content of [`MARKER`].
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct Marker {
+    /// Always "sacsim-run": what wrote the folder.
+    kind: String,
+    format: u32,
+    sacsim_version: String,
 }
 
-/// Prepares the folder of a new run. An existing non-empty folder is refused, unless `force`
-/// and it is a sacsim run folder, which is then emptied.
+const MARKER_KIND: &str = "sacsim-run";
+
+/// Whether `dir` is a sacsim run folder: it holds the marker sacsim writes, with the right kind.
+pub fn is_run_dir(dir: &Path) -> bool {
+    std::fs::read(dir.join(MARKER))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<Marker>(&b).ok())
+        .is_some_and(|m| m.kind == MARKER_KIND)
+}
+
+/// Writes the run-folder marker into `dir`.
+pub fn write_marker(dir: &Path) -> Result<()> {
+    let marker = Marker {
+        kind: MARKER_KIND.to_string(),
+        format: RUN_FORMAT,
+        sacsim_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    write_atomic(&dir.join(MARKER), &serde_json::to_vec_pretty(&marker)?)
+}
+
+/// Why `--force` must not replace `dir` even if it carries the marker: it is `/`, the home
+/// folder, the current folder or one of its ancestors.
+fn protected_reason(dir: &Path) -> Option<&'static str> {
+    let canon = std::fs::canonicalize(dir).ok()?;
+    if canon.parent().is_none() {
+        return Some("the root folder");
+    }
+    if let Some(home) = std::env::var_os("HOME").and_then(|h| std::fs::canonicalize(h).ok())
+        && canon == home
+    {
+        return Some("the home folder");
+    }
+    if let Ok(cwd) = std::env::current_dir().and_then(std::fs::canonicalize) {
+        if canon == cwd {
+            return Some("the current folder");
+        }
+        if cwd.starts_with(&canon) {
+            return Some("an ancestor of the current folder");
+        }
+    }
+    None
+}
+
+/// Prepares the folder of a new run and writes its marker. An existing non-empty folder is
+/// refused, unless `force` and it is a sacsim run folder (it holds [`MARKER`]) other than `/`,
+/// the home folder, the current folder or an ancestor of it; such a folder is then emptied.
+/// Every refusal leaves the folder untouched.
 pub fn create(dir: &Path, force: bool) -> Result<()> {
     if dir.exists() {
         if !dir.is_dir() {
@@ -80,9 +134,15 @@ pub fn create(dir: &Path, force: bool) -> Result<()> {
                     dir.display()
                 );
             }
+            if let Some(what) = protected_reason(dir) {
+                bail!(
+                    "--out {}: is {what}; --force never replaces it, nothing was touched",
+                    dir.display()
+                );
+            }
             if !is_run_dir(dir) {
                 bail!(
-                    "--out {}: not a sacsim run folder (no {CONFIG}); --force only replaces run folders, nothing was touched",
+                    "--out {}: not a sacsim run folder (no {MARKER} written by sacsim); --force only replaces run folders, nothing was touched",
                     dir.display()
                 );
             }
@@ -92,11 +152,8 @@ pub fn create(dir: &Path, force: bool) -> Result<()> {
     }
     std::fs::create_dir_all(dir.join("plots"))
         .with_context(|| format!("--out {}: cannot create the run folder", dir.display()))?;
-    // Probe writability now rather than after training.
-    let probe = dir.join(".write-test");
-    std::fs::write(&probe, b"")
+    write_marker(dir)
         .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?;
-    let _ = std::fs::remove_file(probe);
     Ok(())
 }
 

@@ -52,7 +52,29 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
         .map(|e| e.kind())
         .or(file_config.as_ref().and_then(|f| f.2))
         .unwrap_or(sacsim_envs::EnvKind::Pendulum);
-    let mut config = SacConfig::preset(env);
+    // The variant picks the preset: --variant, else a --set variant=..., else the file's.
+    let file_variant = match file_config
+        .as_ref()
+        .and_then(|(text, _, _)| toml::from_str::<toml::Table>(text).ok())
+        .and_then(|t| t.get("variant").cloned())
+    {
+        Some(v) => Some(
+            v.as_str()
+                .unwrap_or_default()
+                .parse::<Variant>()
+                .context("--config: key 'variant'")?,
+        ),
+        None => None,
+    };
+    let variant = match args.variant {
+        Some(VariantName::Sac) => Some(Variant::Sac),
+        Some(VariantName::SacV) => Some(Variant::SacV),
+        None => None,
+    }
+    .or(sacsim_sac::variant_override(args.set.iter().map(String::as_str)).context("--set")?)
+    .or(file_variant)
+    .unwrap_or(Variant::Sac);
+    let mut config = SacConfig::preset_for(env, variant);
     if let Some((text, path, _)) = &file_config {
         config
             .merge_toml(text, &path.display().to_string())
@@ -66,12 +88,6 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
     }
     if let Some(n) = args.num_envs {
         config.num_envs = n;
-    }
-    if let Some(v) = args.variant {
-        config.variant = match v {
-            VariantName::Sac => Variant::Sac,
-            VariantName::SacV => Variant::SacV,
-        };
     }
     for kv in &args.set {
         let (k, v) = kv
@@ -188,6 +204,11 @@ pub fn run(args: TrainArgs) -> Result<i32> {
                 dir.display()
             );
         }
+        if !run_dir::is_run_dir(dir) {
+            // A run folder of the first release, from before the marker: it has a loadable
+            // checkpoint, so it is a run.
+            run_dir::write_marker(dir)?;
+        }
         if let Some(s) = args.steps {
             t.set_total_steps(s);
             run_dir::write_atomic(&dir.join(CONFIG), t.config().to_toml().as_bytes())?;
@@ -300,7 +321,7 @@ pub fn run(args: TrainArgs) -> Result<i32> {
     if let Some(rec) = &cb.rerun {
         let _ = rec.flush_blocking();
     }
-    let eval = trainer.evaluate(config.eval_episodes.max(1));
+    let eval = trainer.evaluate(config.eval_episodes.max(1))?;
     println!(
         "done: {} steps in {}; final deterministic eval {:.1} +- {:.1} over {} episodes",
         trainer.env_steps(),

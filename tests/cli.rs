@@ -3,6 +3,8 @@
 
 mod util;
 
+use std::path::Path;
+
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
@@ -106,7 +108,8 @@ fn tiny_run_end_to_end() {
         &["replay", "run", "--episodes", "2", "--out", "p.rrd"],
     );
     assert!(out.contains("p.rrd"), "{out}");
-    if let Some(rerun) = rerun_cli() {
+    {
+        let rerun = rerun_cli();
         let p = tmp.path().join("p.rrd");
         rrd_verify(&rerun, &p);
         let text = rrd_print(&rerun, &p);
@@ -141,7 +144,8 @@ fn reacher_replay_shows_the_arm() {
     assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
     let table = ok(tmp.path(), &["eval", "arm", "--episodes", "3"]);
     assert!(table.contains("reward_dist"), "{table}");
-    if let Some(rerun) = rerun_cli() {
+    {
+        let rerun = rerun_cli();
         rrd_verify(&rerun, &rrd);
         let text = rrd_print(&rerun, &rrd);
         for entity in [
@@ -206,6 +210,94 @@ fn existing_run_folder_is_refused_and_untouched() {
     );
     let config = std::fs::read_to_string(tmp.path().join("run/config.toml")).unwrap();
     assert!(config.contains("seed = 3"));
+}
+
+/// `--force` replaces sacsim run folders only (they carry the `run.json` marker), and never
+/// the current folder, one of its ancestors, the home folder or `/`, even with the marker.
+/// Every refusal names the reason and leaves every file byte-identical.
+#[test]
+fn force_replaces_only_run_folders_and_never_protected_ones() {
+    let tmp = TempDir::new("force");
+    let root = tmp.path();
+    let force_in = |cwd: &Path, out: &str, home: &Path| {
+        let out = sacsim()
+            .args([
+                "train", "--force", "--out", out, "--steps", "300", "--quiet",
+            ])
+            .current_dir(cwd)
+            .env("HOME", home)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(!out.status.success(), "--force should have been refused");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        stderr
+    };
+    let elsewhere = root.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+
+    // A project with a config.toml of its own: `--out .` there is refused.
+    let project = root.join("project");
+    std::fs::create_dir_all(&project).unwrap();
+    std::fs::write(project.join("config.toml"), "[package]\nname = \"mine\"\n").unwrap();
+    std::fs::write(project.join("notes.txt"), "keep me").unwrap();
+    let before = snapshot(&project);
+    let e = force_in(&project, ".", &elsewhere);
+    assert!(
+        e.contains("current folder") && e.contains("nothing was touched"),
+        "{e}"
+    );
+    assert_eq!(before, snapshot(&project));
+    // The same folder named from outside: no marker, so not a run folder.
+    let e = force_in(root, "project", &elsewhere);
+    assert!(
+        e.contains("not a sacsim run folder") && e.contains("run.json"),
+        "{e}"
+    );
+    assert_eq!(before, snapshot(&project));
+
+    // A real run folder, with its marker.
+    train_tiny(root, "run", &["--steps", "300"]);
+    let run = root.join("run");
+    let marker = std::fs::read_to_string(run.join("run.json")).unwrap();
+    assert!(marker.contains("sacsim-run") && marker.contains(env!("CARGO_PKG_VERSION")));
+    let before = snapshot(&run);
+    // ...is refused as the current folder,
+    let e = force_in(&run, ".", &elsewhere);
+    assert!(e.contains("current folder"), "{e}");
+    // ...as an ancestor of the current folder (by relative and absolute path),
+    std::fs::create_dir_all(run.join("plots/deeper")).unwrap();
+    let before = {
+        let _ = before;
+        snapshot(&run)
+    };
+    let e = force_in(&run.join("plots/deeper"), "../..", &elsewhere);
+    assert!(e.contains("ancestor of the current folder"), "{e}");
+    let e = force_in(&run.join("plots"), run.to_str().unwrap(), &elsewhere);
+    assert!(e.contains("ancestor of the current folder"), "{e}");
+    // ...and as the home folder, even though it carries the marker.
+    let e = force_in(root, "run", &run);
+    assert!(e.contains("home folder"), "{e}");
+    assert_eq!(before, snapshot(&run));
+    // The root folder.
+    let e = force_in(root, "/", &elsewhere);
+    assert!(e.contains("root folder"), "{e}");
+    // A run folder of the first release (config.toml, no marker) is not replaced either.
+    let old = root.join("old-run");
+    std::fs::create_dir_all(&old).unwrap();
+    std::fs::copy(run.join("config.toml"), old.join("config.toml")).unwrap();
+    let before_old = snapshot(&old);
+    let e = force_in(root, "old-run", &elsewhere);
+    assert!(e.contains("not a sacsim run folder"), "{e}");
+    assert_eq!(before_old, snapshot(&old));
+    // From elsewhere, the real run folder is replaced.
+    train_tiny(root, "run", &["--steps", "300", "--force", "--seed", "5"]);
+    assert!(
+        std::fs::read_to_string(run.join("config.toml"))
+            .unwrap()
+            .contains("seed = 5")
+    );
+    assert!(!run.join("plots/deeper").exists());
 }
 
 #[test]
@@ -407,16 +499,18 @@ fn kill_9_leaves_a_loadable_checkpoint_and_resume_works() {
         &["train", "--resume", "run", "--steps", &target, "--quiet"],
     );
     assert!(out.contains(&format!("done: {target} steps")), "{out}");
-    // The metrics file has no duplicated steps after the resume.
-    let metrics = std::fs::read_to_string(tmp.path().join("run/metrics.csv")).unwrap();
-    let steps: Vec<&str> = metrics
+    // The metrics file holds each logging step once, in increasing order, with no gap.
+    let text = std::fs::read_to_string(tmp.path().join("run/metrics.csv")).unwrap();
+    let steps: Vec<u64> = text
         .lines()
         .skip(1)
-        .map(|l| l.split(',').next().unwrap())
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
-    let mut dedup = steps.clone();
-    dedup.dedup();
-    assert_eq!(steps, dedup, "duplicated metric rows");
+    let want: Vec<u64> = (1..)
+        .map(|k| k * 100)
+        .take_while(|s| *s <= step + 400)
+        .collect();
+    assert_eq!(steps, want, "metrics.csv: rows by step");
 }
 
 /// A resumed run ends with the same weights as one never interrupted.
@@ -496,7 +590,8 @@ fn value_network_variant_trains_from_the_cli() {
         ],
     );
     // Training metrics streamed to a Rerun recording as well.
-    if let Some(rerun) = rerun_cli() {
+    {
+        let rerun = rerun_cli();
         let file = tmp.path().join("metrics.rrd");
         rrd_verify(&rerun, &file);
         let text = rrd_print(&rerun, &file);

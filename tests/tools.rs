@@ -131,18 +131,58 @@ fn rollout_reproduces_the_golden_pendulum_and_tracks_the_reacher() {
         ],
     );
     let ours: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let case = &ours["cases"][0];
-    assert_eq!(case["steps"].as_array().unwrap().len(), 50);
-    for k in [
-        "obs",
-        "reward",
-        "reward_dist",
-        "reward_ctrl",
-        "qpos",
-        "qvel",
-        "fingertip",
-    ] {
-        assert!(case["steps"][0].get(k).is_some(), "{k}");
+    let reference: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&golden).unwrap()).unwrap();
+    let (oc, rc) = (
+        ours["cases"].as_array().unwrap(),
+        reference["cases"].as_array().unwrap(),
+    );
+    assert_eq!(oc.len(), rc.len());
+    let num = |v: &serde_json::Value| v.as_f64().unwrap();
+    let vec3 =
+        |v: &serde_json::Value| -> Vec<f64> { v.as_array().unwrap().iter().map(num).collect() };
+    // Every case and every step: the keys are there, the reward is its terms' sum, and the
+    // fingertip follows MuJoCo's (the golden test bounds each case tightly; this checks the
+    // command prints the same physics).
+    for (i, (o, r)) in oc.iter().zip(rc).enumerate() {
+        let (os, rs) = (
+            o["steps"].as_array().unwrap(),
+            r["steps"].as_array().unwrap(),
+        );
+        assert_eq!(os.len(), 50);
+        let (mut tip_error, mut ret, mut ref_ret) = (0.0, 0.0, 0.0);
+        for (a, b) in os.iter().zip(rs) {
+            for k in [
+                "obs",
+                "reward",
+                "reward_dist",
+                "reward_ctrl",
+                "qpos",
+                "qvel",
+                "fingertip",
+            ] {
+                assert!(a.get(k).is_some(), "case {i}: {k}");
+            }
+            assert!(
+                (num(&a["reward"]) - num(&a["reward_dist"]) - num(&a["reward_ctrl"])).abs() < 1e-12
+            );
+            assert_eq!(a["obs"].as_array().unwrap().len(), 10);
+            let (ta, tb) = (vec3(&a["fingertip"]), vec3(&b["fingertip"]));
+            tip_error += ta
+                .iter()
+                .zip(&tb)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            ret += num(&a["reward"]);
+            ref_ret += num(&b["reward"]);
+        }
+        let mean = tip_error / 50.0;
+        assert!(mean < 0.08, "case {i}: mean fingertip error {mean} m");
+        assert!(
+            (ret - ref_ret).abs() <= 0.05 * ref_ret.abs(),
+            "case {i}: return {ret} vs {ref_ret}"
+        );
     }
     let e = fails(
         tmp.path(),

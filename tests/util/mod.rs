@@ -146,23 +146,99 @@ pub fn png_size(path: &Path) -> (u32, u32) {
     (info.width, info.height)
 }
 
-/// The Rerun CLI, if installed (`pip install rerun-sdk==0.36.3`). Required when CI=true.
-pub fn rerun_cli() -> Option<PathBuf> {
-    let found = std::env::var_os("PATH").and_then(|paths| {
-        std::env::split_paths(&paths)
-            .map(|p| p.join("rerun"))
-            .find(|p| p.is_file())
-    });
-    if found.is_none() {
-        assert!(
-            std::env::var("CI").is_err(),
-            "CI=true but the rerun CLI is not on PATH (pip install rerun-sdk==0.36.3)"
-        );
-        eprintln!(
-            "rerun CLI not on PATH: skipping the .rrd checks (pip install rerun-sdk==0.36.3)"
-        );
+/// The version of the Rerun SDK the binary links, and so of the CLI that checks its files.
+pub const RERUN_VERSION: &str = "0.36.3";
+
+/// Whether `rerun --version` of `path` reports [`RERUN_VERSION`].
+fn rerun_version_ok(path: &Path) -> Result<(), String> {
+    let out = Command::new(path)
+        .arg("--version")
+        .output()
+        .map_err(|e| format!("{}: cannot run: {e}", path.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    if out.status.success() && text.split_whitespace().any(|w| w == RERUN_VERSION) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} reports {:?}: expected version {RERUN_VERSION}",
+            path.display(),
+            text.trim()
+        ))
     }
-    found
+}
+
+/// The Rerun CLI at [`RERUN_VERSION`]: from `PATH` if it is that version, else installed once
+/// (`pip install rerun-sdk==0.36.3`) into a virtual environment under the target folder. Never
+/// skips: if it cannot be had, the test fails saying why and how to install it.
+pub fn rerun_cli() -> PathBuf {
+    static CLI: std::sync::OnceLock<Result<PathBuf, String>> = std::sync::OnceLock::new();
+    CLI.get_or_init(find_or_install_rerun)
+        .clone()
+        .unwrap_or_else(|e| {
+            panic!(
+                "the .rrd checks need the Rerun CLI {RERUN_VERSION}: {e}\n\
+                 install it with: python3 -m pip install rerun-sdk=={RERUN_VERSION}"
+            )
+        })
+}
+
+fn find_or_install_rerun() -> Result<PathBuf, String> {
+    let mut why = Vec::new();
+    if let Some(paths) = std::env::var_os("PATH") {
+        for p in std::env::split_paths(&paths).map(|p| p.join("rerun")) {
+            if p.is_file() {
+                match rerun_version_ok(&p) {
+                    Ok(()) => return Ok(p),
+                    Err(e) => why.push(e),
+                }
+            }
+        }
+    }
+    let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("rerun-{RERUN_VERSION}"));
+    let cli = venv.join("bin/rerun");
+    if cli.is_file() && rerun_version_ok(&cli).is_ok() {
+        return Ok(cli);
+    }
+    eprintln!(
+        "rerun {RERUN_VERSION} not on PATH ({}): installing rerun-sdk=={RERUN_VERSION} into {}",
+        if why.is_empty() {
+            "not found".to_string()
+        } else {
+            why.join("; ")
+        },
+        venv.display()
+    );
+    let step = |cmd: &mut Command, what: &str| -> Result<(), String> {
+        let out = cmd
+            .output()
+            .map_err(|e| format!("{what}: cannot run: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ))
+        }
+    };
+    step(
+        Command::new("python3").arg("-m").arg("venv").arg(&venv),
+        "python3 -m venv",
+    )?;
+    step(
+        Command::new(venv.join("bin/python"))
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .arg(format!("rerun-sdk=={RERUN_VERSION}")),
+        "pip install rerun-sdk",
+    )?;
+    rerun_version_ok(&cli)?;
+    Ok(cli)
 }
 
 /// `rerun rrd verify FILE`: asserts success and that one file was verified (the CLI exits 0 on a

@@ -1,3 +1,5 @@
+//! A conformance checker for `Env` implementations, in the spirit of Gymnasium's `check_env`.
+
 use crate::Env;
 
 /// A conformance failure found by [`check_env`].

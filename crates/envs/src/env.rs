@@ -1,3 +1,5 @@
+//! The `Env` trait (Gymnasium semantics), its step result, snapshots and the `TimeLimit` wrapper.
+
 use crate::BoxSpace;
 
 /// What an environment call rejected. The environment is left exactly as it was.

@@ -1,3 +1,5 @@
+//! Gymnasium's Pendulum-v1, reproduced exactly.
+
 use crate::rng::{SimRng, rng_from_seed, uniform};
 use crate::{BoxSpace, Env, EnvError, EnvSnapshot, StepInfo, validate_action};
 

@@ -1,8 +1,19 @@
+//! A fixed pool of worker threads running indexed tasks, with panics carried to the caller.
+
+use std::any::Any;
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Condvar, Mutex};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
 
 type Job = &'static (dyn Fn(usize) + Sync);
+type Panic = Box<dyn Any + Send + 'static>;
+
+/// Locks `m`, ignoring poison: the pool's own locks guard plain counters and a reference that
+/// stay consistent whatever a task did.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
 
 struct Shared {
     job: Mutex<Option<Job>>,
@@ -15,6 +26,8 @@ struct Shared {
     shutdown: AtomicBool,
     sleepers: Mutex<usize>,
     wake: Condvar,
+    /// The first panic of the current job's tasks, re-raised on the caller.
+    panic: Mutex<Option<Panic>>,
 }
 
 /// A fixed set of worker threads that run `f(0..tasks)` and return when all are done.
@@ -22,6 +35,10 @@ struct Shared {
 /// Workers spin briefly between jobs (a vectorised step of cheap envs takes microseconds, far
 /// less than a thread wake-up), then sleep. Which thread runs which task varies; callers make
 /// each task's result depend on its index only, so results are the same for every thread count.
+///
+/// A task that panics, on a worker or on the caller, is counted as finished; [`WorkerPool::run`]
+/// waits until every worker has left the job and then re-raises the first panic on the caller.
+/// The pool stays usable afterwards.
 pub struct WorkerPool {
     threads: usize,
     /// Serialises callers: one job at a time.
@@ -47,7 +64,9 @@ fn work(shared: &Shared, job: Job) {
         if i >= tasks {
             break;
         }
-        job(i);
+        if let Err(p) = catch_unwind(AssertUnwindSafe(|| job(i))) {
+            lock(&shared.panic).get_or_insert(p);
+        }
         shared.done.fetch_add(1, Ordering::AcqRel);
     }
 }
@@ -66,6 +85,7 @@ impl WorkerPool {
             shutdown: AtomicBool::new(false),
             sleepers: Mutex::new(0),
             wake: Condvar::new(),
+            panic: Mutex::new(None),
         });
         let handles = (1..threads)
             .map(|_| {
@@ -82,19 +102,22 @@ impl WorkerPool {
                                 spins += 1;
                                 std::hint::spin_loop();
                             } else {
-                                let mut sleepers = shared.sleepers.lock().expect("pool lock");
+                                let mut sleepers = lock(&shared.sleepers);
                                 *sleepers += 1;
                                 while shared.generation.load(Ordering::Acquire) == seen
                                     && !shared.shutdown.load(Ordering::Acquire)
                                 {
-                                    sleepers = shared.wake.wait(sleepers).expect("pool lock");
+                                    sleepers = shared
+                                        .wake
+                                        .wait(sleepers)
+                                        .unwrap_or_else(PoisonError::into_inner);
                                 }
                                 *sleepers -= 1;
                             }
                         }
                         seen = shared.generation.load(Ordering::Acquire);
                         let job = {
-                            let guard = shared.job.lock().expect("pool lock");
+                            let guard = lock(&shared.job);
                             if guard.is_some() {
                                 shared.active.fetch_add(1, Ordering::AcqRel);
                             }
@@ -121,13 +144,15 @@ impl WorkerPool {
         self.threads
     }
 
-    /// Runs `f(i)` for every `i` in `0..tasks` across the pool and waits for all of them.
+    /// Runs `f(i)` for every `i` in `0..tasks` across the pool and waits for all of them. If a
+    /// task panicked, the first panic is re-raised here once every task has finished and no
+    /// worker holds `f` any more.
     pub fn run(&self, tasks: usize, f: &(dyn Fn(usize) + Sync)) {
         if self.threads == 1 || tasks <= 1 {
             (0..tasks).for_each(f);
             return;
         }
-        let _one_job_at_a_time = self.busy.lock().expect("pool lock");
+        let one_job_at_a_time = lock(&self.busy);
         // SAFETY: workers take the reference only while it is published under the `job` lock and
         // are counted in `active` while they use it; it is withdrawn and `active` drained to zero
         // before this function returns, so no worker uses it after `f`'s borrow ends.
@@ -136,9 +161,9 @@ impl WorkerPool {
         self.shared.tasks.store(tasks, Ordering::Release);
         self.shared.next.store(0, Ordering::Release);
         self.shared.done.store(0, Ordering::Release);
-        *self.shared.job.lock().expect("pool lock") = Some(job);
+        *lock(&self.shared.job) = Some(job);
         self.shared.generation.fetch_add(1, Ordering::AcqRel);
-        if *self.shared.sleepers.lock().expect("pool lock") > 0 {
+        if *lock(&self.shared.sleepers) > 0 {
             self.shared.wake.notify_all();
         }
         work(&self.shared, job);
@@ -153,9 +178,14 @@ impl WorkerPool {
                 std::thread::yield_now();
             }
         }
-        *self.shared.job.lock().expect("pool lock") = None;
+        *lock(&self.shared.job) = None;
         while self.shared.active.load(Ordering::Acquire) > 0 {
             std::thread::yield_now();
+        }
+        let panic = lock(&self.shared.panic).take();
+        drop(one_job_at_a_time);
+        if let Some(p) = panic {
+            resume_unwind(p);
         }
     }
 }
@@ -164,7 +194,7 @@ impl Drop for WorkerPool {
     fn drop(&mut self) {
         self.shared.shutdown.store(true, Ordering::Release);
         {
-            let _guard = self.shared.sleepers.lock().expect("pool lock");
+            let _guard = lock(&self.shared.sleepers);
             self.shared.wake.notify_all();
         }
         for h in self.handles.drain(..) {

@@ -1,3 +1,5 @@
+//! The Reacher-v5 task on the rapier two-link arm loaded from its URDF.
+
 use sacsim_sim::{RobotDescription, SimParameters, Simulation};
 
 use crate::rng::{SimRng, rng_from_seed, uniform};

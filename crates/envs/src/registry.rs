@@ -1,3 +1,5 @@
+//! The built-in environments by name, and their constructors.
+
 use crate::{
     Env, EnvError, PENDULUM_MAX_EPISODE_STEPS, Pendulum, REACHER_MAX_EPISODE_STEPS, Reacher,
     ReacherOptions, TimeLimit, VecEnv,

@@ -1,3 +1,5 @@
+//! The one random generator (PCG), seeding and seed derivation.
+
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 

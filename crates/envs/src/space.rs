@@ -1,3 +1,5 @@
+//! Box spaces: per-dimension bounds of observations and actions.
+
 /// A box-shaped space: one `[low, high]` interval per dimension (bounds may be infinite).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoxSpace {

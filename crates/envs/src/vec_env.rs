@@ -1,3 +1,5 @@
+//! The vectorised env: copies stepped in parallel with auto-reset and true final observations.
+
 use crate::rng::derive_seed;
 use crate::{Env, EnvError, EnvSnapshot, WorkerPool, validate_action};
 

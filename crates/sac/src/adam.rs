@@ -1,3 +1,5 @@
+//! Adam with PyTorch's semantics over one flat parameter vector.
+
 /// Adam's hyperparameters, with PyTorch's defaults.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdamConfig {
@@ -47,8 +49,11 @@ impl Adam {
         }
     }
 
-    /// One step: `params -= lr * m_hat / (sqrt(v_hat) + eps)`.
-    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
+    /// One step: `params -= lr * m_hat / (sqrt(v_hat) + eps)`. Returns whether every updated
+    /// parameter is finite (tested on the exponent bits in the same pass, so it costs no
+    /// second sweep).
+    #[must_use = "a non-finite parameter means training diverged"]
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) -> bool {
         assert_eq!(params.len(), self.m.len());
         assert_eq!(grads.len(), self.m.len());
         self.t += 1;
@@ -57,6 +62,7 @@ impl Adam {
         let bc2 = 1.0 - (c.beta2 as f64).powi(self.t as i32);
         let step_size = (c.lr as f64 / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
+        let mut non_finite = false;
         for ((p, g), (m, v)) in params
             .iter_mut()
             .zip(grads)
@@ -66,7 +72,10 @@ impl Adam {
             *v = c.beta2 * *v + (1.0 - c.beta2) * g * g;
             let denom = v.sqrt() / bc2_sqrt + c.eps;
             *p -= step_size * *m / denom;
+            // Exponent all ones: infinite or NaN.
+            non_finite |= p.to_bits() & 0x7f80_0000 == 0x7f80_0000;
         }
+        !non_finite
     }
 }
 
@@ -79,7 +88,7 @@ mod tests {
     fn first_step_is_lr_times_sign() {
         let mut adam = Adam::new(AdamConfig::default(), 3);
         let mut p = vec![1.0, 2.0, 3.0];
-        adam.step(&mut p, &[0.5, -2.0, 1e-3]);
+        assert!(adam.step(&mut p, &[0.5, -2.0, 1e-3]));
         for (x, want) in p.iter().zip([1.0 - 3e-4, 2.0 + 3e-4, 3.0 - 3e-4]) {
             assert!((x - want).abs() < 1e-6, "{x} vs {want}");
         }
@@ -97,7 +106,7 @@ mod tests {
         let (mut m, mut v, mut x) = (0.0f64, 0.0f64, 0.5f64);
         for t in 1..=5 {
             let g = 2.0 * x; // gradient of x^2
-            adam.step(&mut p, &[g as f32]);
+            assert!(adam.step(&mut p, &[g as f32]));
             m = 0.9 * m + 0.1 * g;
             v = 0.999 * v + 0.001 * g * g;
             let mh = m / (1.0 - 0.9f64.powi(t));
@@ -105,5 +114,19 @@ mod tests {
             x -= 0.1 * mh / (vh.sqrt() + 1e-8);
             assert!((p[0] as f64 - x).abs() < 1e-5, "step {t}: {} vs {x}", p[0]);
         }
+    }
+
+    /// A step that makes a parameter infinite or NaN says so.
+    #[test]
+    fn step_reports_non_finite_parameters() {
+        let mut adam = Adam::new(AdamConfig::default(), 2);
+        let mut p = vec![1.0, f32::MAX];
+        assert!(adam.step(&mut p, &[1.0, -1.0]), "f32::MAX - 3e-4 is finite");
+        let mut p = vec![1.0, f32::INFINITY];
+        assert!(!adam.step(&mut p, &[1.0, 1.0]));
+        let mut p = vec![f32::NAN, 0.0];
+        assert!(!adam.step(&mut p, &[1.0, 1.0]));
+        let mut p = vec![1.0, 0.0];
+        assert!(!adam.step(&mut p, &[f32::NAN, 1.0]));
     }
 }

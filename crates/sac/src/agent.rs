@@ -1,3 +1,5 @@
+//! The SAC learner: networks, optimizers and the update of both variants.
+
 use std::sync::{Arc, Mutex};
 
 use sacsim_envs::WorkerPool;
@@ -23,6 +25,11 @@ pub struct UpdateStats {
     pub entropy: f32,
     /// Mean of both critics on the minibatch.
     pub q_mean: f32,
+    /// Whether this update stepped the actor (and the temperature): every
+    /// `actor_update_interval`-th update. The actor's statistics are zero when it did not.
+    pub actor_updated: bool,
+    /// The first network whose optimizer step left a parameter infinite or NaN, if any.
+    pub non_finite: Option<&'static str>,
 }
 
 /// One Q network with its target, optimizer and buffers; each critic is updated on its own task.
@@ -44,6 +51,8 @@ pub(crate) struct Critic {
     /// Input gradient of the actor pass.
     dx: Vec<f32>,
     loss: f32,
+    /// Whether the last Adam step left every parameter finite.
+    finite: bool,
 }
 
 impl Critic {
@@ -62,6 +71,7 @@ impl Critic {
             dq: vec![0.0; batch],
             dx: vec![0.0; batch * sizes[0]],
             loss: 0.0,
+            finite: true,
             net,
             target,
         }
@@ -80,7 +90,7 @@ impl Critic {
             Some(&mut self.grads),
             None,
         );
-        self.adam.step(&mut self.net.params, &self.grads);
+        self.finite = self.adam.step(&mut self.net.params, &self.grads);
     }
 }
 
@@ -97,6 +107,7 @@ pub(crate) struct ValueNet {
     v_next: Vec<f32>,
     dv: Vec<f32>,
     loss: f32,
+    finite: bool,
 }
 
 /// The SAC learner: actor, twin critics (and the value network of the value variant),
@@ -209,6 +220,7 @@ impl Agent {
                 v_next: vec![0.0; b],
                 dv: vec![0.0; b],
                 loss: 0.0,
+                finite: true,
                 net,
                 target,
             })
@@ -321,7 +333,9 @@ impl Agent {
         let alpha = self.alpha();
         let gamma = self.config.gamma as f32;
         let bounds = self.bounds();
-        let update_actor = self.updates.is_multiple_of(self.config.policy_frequency);
+        let update_actor = self
+            .updates
+            .is_multiple_of(self.config.actor_update_interval);
         let update_target = self
             .updates
             .is_multiple_of(self.config.target_update_interval);
@@ -379,7 +393,7 @@ impl Agent {
                 &batch.reward,
                 &batch.terminated,
                 &self.v_target,
-                1.0,
+                self.config.reward_scale as f32,
                 gamma,
                 &mut self.y,
             );
@@ -418,10 +432,13 @@ impl Agent {
                     &mut self.d_log_prob,
                 );
             }
-            self.actor_backward(&batch.obs, b);
+            if !self.actor_backward(&batch.obs, b) && stats.non_finite.is_none() {
+                stats.non_finite = Some("actor");
+            }
             // 4. Temperature toward the entropy target.
             self.temperature_step(b, &mut stats);
         }
+        stats.actor_updated = update_actor;
 
         // 5. Polyak averaging of the target critics.
         if update_target {
@@ -439,19 +456,67 @@ impl Agent {
     }
 
     /// Backward of the actor loss through each critic to its action input (one task each), then
-    /// the actor step.
-    fn actor_backward(&mut self, obs: &[f32], b: usize) {
-        {
-            let critics = &self.critics;
-            let (s_pi, d_q) = (&self.s_pi, &self.d_q);
-            self.pool.run(2, &|k| {
-                let mut c = critics[k].lock().expect("task lock");
-                let c = &mut *c;
-                c.net
-                    .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
-            });
+    /// the actor step; `false` if it left a non-finite actor parameter.
+    fn actor_backward(&mut self, obs: &[f32], b: usize) -> bool {
+        self.critic_input_gradients(b);
+        self.actor_step(obs, b)
+    }
+
+    /// Each critic's input gradient of the actor loss (`d_q`) at `s_pi`, one task each. Critic
+    /// parameters and their gradients are not touched.
+    fn critic_input_gradients(&mut self, b: usize) {
+        let critics = &self.critics;
+        let (s_pi, d_q) = (&self.s_pi, &self.d_q);
+        self.pool.run(2, &|k| {
+            let mut c = critics[k].lock().expect("task lock");
+            let c = &mut *c;
+            c.net
+                .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
+        });
+    }
+
+    /// Test hook: the actor loss `mean(alpha log pi(a~|s) - min Q(s, a~))` on `obs` with the
+    /// noise `eps` (`batch_size x act_dim`) against the current critics, and its gradient with
+    /// respect to every actor parameter, computed by the code the update uses. Nothing is
+    /// stepped.
+    #[doc(hidden)]
+    pub fn actor_loss_and_gradient(&mut self, obs: &[f32], eps: &[f32]) -> (f32, Vec<f32>) {
+        let b = self.config.batch_size;
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        let (alpha, bounds) = (self.alpha(), self.bounds());
+        self.actor.forward(obs, b, &mut self.actor_ws[1]);
+        self.sample_pi
+            .sample(self.actor.output(b, &self.actor_ws[1]), eps, b, bounds);
+        concat_rows(obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
+        for c in &self.critics {
+            let mut c = c.lock().expect("lock");
+            let c = &mut *c;
+            let out = c.net.forward(&self.s_pi, b, &mut c.ws);
+            c.q_pi.copy_from_slice(out);
         }
-        self.actor_step(obs, b);
+        let loss = {
+            let c0 = self.critics[0].lock().expect("lock");
+            let c1 = self.critics[1].lock().expect("lock");
+            let (d0, d1) = self.d_q.split_at_mut(1);
+            actor_loss(
+                &c0.q_pi,
+                &c1.q_pi,
+                &self.sample_pi.log_prob[..b],
+                alpha,
+                &mut d0[0],
+                &mut d1[0],
+                &mut self.d_log_prob,
+            )
+        };
+        self.critic_input_gradients(b);
+        self.actor_gradient(obs, b);
+        (loss, self.actor_grads.clone())
+    }
+
+    /// Test hook: the actor's parameters, writable.
+    #[doc(hidden)]
+    pub fn actor_params_mut(&mut self) -> &mut [f32] {
+        &mut self.actor.params
     }
 
     /// The critics' summed loss and mean Q value on the minibatch.
@@ -460,6 +525,11 @@ impl Agent {
         let c1 = self.critics[1].lock().expect("lock");
         stats.critic_loss = c0.loss + c1.loss;
         stats.q_mean = (c0.q.iter().chain(&c1.q).sum::<f32>()) / (2 * b) as f32;
+        if !c0.finite {
+            stats.non_finite = Some("qf1");
+        } else if !c1.finite {
+            stats.non_finite = Some("qf2");
+        }
     }
 
     /// Entropy estimate, and one Adam step of `log_alpha` toward the entropy target when the
@@ -468,18 +538,31 @@ impl Agent {
         let log_prob = &self.sample_pi.log_prob[..b];
         stats.entropy = -log_prob.iter().sum::<f32>() / b as f32;
         if self.config.autotune {
-            let (loss, grad) =
-                alpha_loss(self.log_alpha, log_prob, self.config.target_entropy as f32);
+            let (loss, grad) = alpha_loss(
+                self.log_alpha,
+                log_prob,
+                self.config.target_entropy.resolve(self.act_dim) as f32,
+            );
             stats.alpha_loss = loss;
             let mut p = [self.log_alpha];
-            self.alpha_adam.step(&mut p, &[grad]);
+            if !self.alpha_adam.step(&mut p, &[grad]) && stats.non_finite.is_none() {
+                stats.non_finite = Some("log_alpha");
+            }
             self.log_alpha = p[0];
         }
     }
 
-    /// Given each critic's input gradient of the actor loss: sums their action columns, goes
-    /// back through the tanh-Gaussian head and the actor, and takes one Adam step.
-    fn actor_step(&mut self, obs: &[f32], b: usize) {
+    /// [`Agent::actor_gradient`], then one Adam step. Returns whether the actor's parameters
+    /// are all finite after it.
+    fn actor_step(&mut self, obs: &[f32], b: usize) -> bool {
+        self.actor_gradient(obs, b);
+        self.actor_adam
+            .step(&mut self.actor.params, &self.actor_grads)
+    }
+
+    /// Given each critic's input gradient of the actor loss: sums their action columns and goes
+    /// back through the tanh-Gaussian head and the actor into `actor_grads`.
+    fn actor_gradient(&mut self, obs: &[f32], b: usize) {
         let (od, ad) = (self.obs_dim, self.act_dim);
         {
             let c0 = self.critics[0].lock().expect("lock");
@@ -501,8 +584,6 @@ impl Agent {
             Some(&mut self.actor_grads),
             None,
         );
-        self.actor_adam
-            .step(&mut self.actor.params, &self.actor_grads);
     }
 
     fn update_sac_v(&mut self, batch: &Batch) -> UpdateStats {
@@ -512,6 +593,9 @@ impl Agent {
         let gamma = self.config.gamma as f32;
         let bounds = self.bounds();
         let scale = self.config.reward_scale as f32;
+        let update_actor = self
+            .updates
+            .is_multiple_of(self.config.actor_update_interval);
         let value = self
             .value
             .as_ref()
@@ -591,8 +675,10 @@ impl Agent {
                 if k < 2 {
                     let mut c = critics[k].lock().expect("task lock");
                     let c = &mut *c;
-                    c.net
-                        .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
+                    if update_actor {
+                        c.net
+                            .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
+                    }
                     // 0.5 * MSE, as in the paper.
                     c.regress(sa, y, b, 0.5);
                 } else {
@@ -601,16 +687,29 @@ impl Agent {
                     v.loss = mse(&v.v, vt, 0.5, &mut v.dv);
                     v.net
                         .backward(&batch.obs, b, &mut v.ws, &v.dv, Some(&mut v.grads), None);
-                    v.adam.step(&mut v.net.params, &v.grads);
+                    v.finite = v.adam.step(&mut v.net.params, &v.grads);
                 }
             });
         }
         self.critic_stats(b, &mut stats);
-        stats.value_loss = value.lock().expect("lock").loss;
-        // 3. Actor.
-        self.actor_step(&batch.obs, b);
-        // 4. Temperature (fixed unless autotune is on).
-        self.temperature_step(b, &mut stats);
+        {
+            let v = value.lock().expect("lock");
+            stats.value_loss = v.loss;
+            if !v.finite && stats.non_finite.is_none() {
+                stats.non_finite = Some("vf");
+            }
+        }
+        if update_actor {
+            // 3. Actor.
+            if !self.actor_step(&batch.obs, b) && stats.non_finite.is_none() {
+                stats.non_finite = Some("actor");
+            }
+            // 4. Temperature (fixed unless autotune is on).
+            self.temperature_step(b, &mut stats);
+        } else {
+            stats.actor_loss = 0.0;
+        }
+        stats.actor_updated = update_actor;
         // 5. Polyak averaging of the target value network.
         if self
             .updates

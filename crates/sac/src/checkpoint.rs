@@ -52,7 +52,6 @@ struct CheckpointState {
     env_steps: u64,
     episodes: u64,
     updates: u64,
-    updates_owed: f64,
     last_eval: Option<f64>,
     log_alpha: f32,
     alpha_adam: [f32; 2],
@@ -60,6 +59,9 @@ struct CheckpointState {
     agent_rng: SimRng,
     venv: sacsim_envs::VecEnvSnapshot,
     replay: Option<ReplayState>,
+    /// Metric sums since the last row (absent in checkpoints of the first release).
+    #[serde(default)]
+    metrics_since_row: crate::trainer::Accumulator,
     files: BTreeMap<String, FileDigest>,
 }
 
@@ -338,7 +340,6 @@ impl Trainer {
             env_steps: self.env_steps,
             episodes: self.episodes,
             updates: agent.updates,
-            updates_owed: self.updates_owed,
             last_eval: self.last_eval,
             log_alpha: agent.log_alpha,
             alpha_adam: [agent.alpha_adam.m[0], agent.alpha_adam.v[0]],
@@ -350,6 +351,7 @@ impl Trainer {
             agent_rng: agent.rng.clone(),
             venv: self.venv.snapshot(),
             replay,
+            metrics_since_row: self.acc.clone(),
             files,
         };
         let json = serde_json::to_vec_pretty(&state).map_err(|e| err(&tmp, e.to_string()))?;
@@ -527,8 +529,8 @@ impl Trainer {
         }
         trainer.env_steps = state.env_steps;
         trainer.episodes = state.episodes;
-        trainer.updates_owed = state.updates_owed;
         trainer.last_eval = state.last_eval;
+        trainer.acc = state.metrics_since_row;
         trainer.check_parameters()?;
         Ok(trainer)
     }

@@ -1,3 +1,5 @@
+//! Every hyperparameter of a run in one struct, its presets, overrides and checks.
+
 use serde::{Deserialize, Serialize};
 
 use sacsim_envs::{EnvKind, REACHER_DEFAULT_SUBSTEPS};
@@ -34,6 +36,58 @@ impl std::str::FromStr for Variant {
             _ => Err(SacError::Config {
                 key: "variant".into(),
                 message: format!("'{s}' is not a variant: expected sac or sac-v"),
+            }),
+        }
+    }
+}
+
+/// The entropy target of the automatic temperature: `auto` (`-dim(A)`, SB3's and CleanRL's
+/// default) or a number. Written as `"auto"` or a number in TOML; a trainer resolves `auto`
+/// against its environment, so a run folder's `config.toml` holds the number it used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TargetEntropy {
+    /// `-dim(A)`.
+    Auto,
+    /// This value.
+    Value(f64),
+}
+
+impl TargetEntropy {
+    /// The value for an action space of `act_dim` dimensions.
+    pub fn resolve(self, act_dim: usize) -> f64 {
+        match self {
+            TargetEntropy::Auto => -(act_dim as f64),
+            TargetEntropy::Value(v) => v,
+        }
+    }
+}
+
+impl Serialize for TargetEntropy {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            TargetEntropy::Auto => s.serialize_str("auto"),
+            TargetEntropy::Value(v) => s.serialize_f64(*v),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for TargetEntropy {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Float(f64),
+            Int(i64),
+            Text(String),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Float(v) => Ok(TargetEntropy::Value(v)),
+            Raw::Int(v) => Ok(TargetEntropy::Value(v as f64)),
+            Raw::Text(t) if t == "auto" => Ok(TargetEntropy::Auto),
+            Raw::Text(t) => t.trim().parse().map(TargetEntropy::Value).map_err(|_| {
+                serde::de::Error::custom(format!(
+                    "target_entropy '{t}': expected \"auto\" (meaning -dim(A)) or a number"
+                ))
             }),
         }
     }
@@ -80,24 +134,30 @@ pub struct SacConfig {
     pub adam_eps: f64,
     /// Hidden layer widths of every network. Default `[256, 256]`.
     pub hidden: Vec<usize>,
-    /// Gradient updates per environment step (update-to-data ratio). Default 1.
+    /// Gradient updates per environment step (update-to-data ratio). Default 1. Fractions
+    /// and ratios above 1 are exact: after `k` transitions past `learning_starts`, exactly
+    /// `floor(k * updates_per_step)` updates have run.
     pub updates_per_step: f64,
-    /// Actor (and temperature) update every this many critic updates. Default 1 (SB3;
-    /// CleanRL uses 2).
-    pub policy_frequency: u64,
+    /// One actor (and temperature) step every this many critic updates, in both variants.
+    /// Default 1 (SB3). CleanRL's `policy_frequency = k` instead takes `k` actor steps every
+    /// `k` updates (the same number of actor steps, delayed); this is TD3's delayed policy
+    /// update. Old configs' `policy_frequency` is read as this key.
+    #[serde(alias = "policy_frequency")]
+    pub actor_update_interval: u64,
     /// Polyak update every this many critic updates. Default 1.
     pub target_update_interval: u64,
     /// Learn the temperature toward `target_entropy`; else keep `alpha` fixed. Default true.
     pub autotune: bool,
     /// Initial (or fixed) temperature. Default 1.0 (SB3's and CleanRL's `log_alpha = 0`).
     pub alpha: f64,
-    /// Entropy target of the automatic temperature. Default `-dim(A)`.
-    pub target_entropy: f64,
+    /// Entropy target of the automatic temperature. Default `auto`: `-dim(A)`.
+    pub target_entropy: TargetEntropy,
     /// Lower clamp of the policy's log standard deviation. Default -5 (CleanRL; SB3 uses -20).
     pub log_std_min: f64,
     /// Upper clamp. Default 2.
     pub log_std_max: f64,
-    /// Reward scale of the value-network variant's Q target. Default 1.
+    /// Rewards are multiplied by this in the Q target (both variants). Default 1; the `sac-v`
+    /// preset's fixed temperature relies on it.
     pub reward_scale: f64,
     /// Evaluate every this many environment steps (0: never). Default 5,000.
     pub eval_interval: u64,
@@ -113,6 +173,37 @@ pub struct SacConfig {
     pub reacher_substeps: usize,
 }
 
+/// Reward scale of the `sac-v` preset on Pendulum.
+pub const SAC_V_REWARD_SCALE_PENDULUM: f64 = 5.0;
+/// Reward scale of the `sac-v` preset on Reacher.
+pub const SAC_V_REWARD_SCALE_REACHER: f64 = 20.0;
+
+/// The variant named by `variant=...` among `KEY=VALUE` overrides, if any (the preset depends
+/// on it, so it is read before the others are applied).
+pub fn variant_override<'a>(
+    sets: impl IntoIterator<Item = &'a str>,
+) -> Result<Option<Variant>, SacError> {
+    let mut found = None;
+    for kv in sets {
+        if let Some((k, v)) = kv.split_once('=')
+            && k.trim() == "variant"
+        {
+            found = Some(v.trim().parse()?);
+        }
+    }
+    Ok(found)
+}
+
+/// Keys renamed since the first release: `(old, new)`. Old run folders' configs still load.
+const RENAMED_KEYS: [(&str, &str); 1] = [("policy_frequency", "actor_update_interval")];
+
+fn current_key(key: &str) -> &str {
+    RENAMED_KEYS
+        .iter()
+        .find(|(old, _)| *old == key)
+        .map_or(key, |(_, new)| new)
+}
+
 impl SacConfig {
     /// The preset for an environment.
     ///
@@ -121,6 +212,35 @@ impl SacConfig {
     /// - Reacher: 128x128 networks, learning rates 1e-3, 1,000 random steps, 200,000 steps
     ///   (256x256 with 3e-4 learned no better in 200,000 steps, at four times the cost).
     pub fn preset(env: EnvKind) -> Self {
+        Self::preset_for(env, Variant::Sac)
+    }
+
+    /// The preset for an environment and a variant. `sac` is [`SacConfig::preset`]. `sac-v`
+    /// follows the original value-network formulation (Haarnoja et al. 2018a and the reference
+    /// code the project follows): a fixed temperature `alpha = 1` (`autotune = false`) with the
+    /// reward scale setting the balance of reward and entropy instead, and target-network
+    /// Polyak coefficient `tau = 0.01`; networks, learning rates and budgets are the env's
+    /// `sac` preset. Reward scale: Pendulum 5, Reacher 20. `--set autotune=true` learns the
+    /// temperature instead.
+    pub fn preset_for(env: EnvKind, variant: Variant) -> Self {
+        let sac = Self::preset_sac(env);
+        match variant {
+            Variant::Sac => sac,
+            Variant::SacV => SacConfig {
+                variant,
+                autotune: false,
+                alpha: 1.0,
+                tau: 0.01,
+                reward_scale: match env {
+                    EnvKind::Pendulum => SAC_V_REWARD_SCALE_PENDULUM,
+                    EnvKind::Reacher => SAC_V_REWARD_SCALE_REACHER,
+                },
+                ..sac
+            },
+        }
+    }
+
+    fn preset_sac(env: EnvKind) -> Self {
         let base = SacConfig {
             env,
             variant: Variant::Sac,
@@ -140,11 +260,11 @@ impl SacConfig {
             adam_eps: 1e-8,
             hidden: vec![256, 256],
             updates_per_step: 1.0,
-            policy_frequency: 1,
+            actor_update_interval: 1,
             target_update_interval: 1,
             autotune: true,
             alpha: 1.0,
-            target_entropy: -1.0,
+            target_entropy: TargetEntropy::Auto,
             log_std_min: -5.0,
             log_std_max: 2.0,
             reward_scale: 1.0,
@@ -163,7 +283,6 @@ impl SacConfig {
                 actor_lr: 1e-3,
                 critic_lr: 1e-3,
                 alpha_lr: 1e-3,
-                target_entropy: -1.0,
                 eval_interval: 1_000,
                 log_interval: 500,
                 checkpoint_interval: 5_000,
@@ -176,7 +295,6 @@ impl SacConfig {
                 actor_lr: 1e-3,
                 critic_lr: 1e-3,
                 alpha_lr: 1e-3,
-                target_entropy: -2.0,
                 eval_interval: 10_000,
                 ..base
             },
@@ -189,6 +307,7 @@ impl SacConfig {
             key: key.to_string(),
             message,
         };
+        let key = current_key(key);
         let mut table = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
         let map = table.as_table_mut().expect("config serialises to a table");
         let old = map.get(key).ok_or_else(|| {
@@ -203,6 +322,8 @@ impl SacConfig {
             ))
         })?;
         let new = match old {
+            // A number or "auto": its own deserializer reads both from text.
+            _ if key == "target_entropy" => toml::Value::String(value.to_string()),
             toml::Value::String(_) => toml::Value::String(value.to_string()),
             toml::Value::Integer(_) => toml::Value::Integer(
                 value
@@ -252,6 +373,7 @@ impl SacConfig {
         })?;
         let map = table.as_table_mut().expect("config serialises to a table");
         for (k, v) in overrides {
+            let k = current_key(&k).to_string();
             if !map.contains_key(&k) {
                 return Err(SacError::Config {
                     key: k,
@@ -345,11 +467,11 @@ impl SacConfig {
                 format!("is {}: expected a number >= 0", self.updates_per_step),
             );
         }
-        if self.policy_frequency == 0 || self.target_update_interval == 0 {
-            return bad(
-                "policy_frequency",
-                "policy_frequency and target_update_interval must be at least 1".into(),
-            );
+        if self.actor_update_interval == 0 {
+            return bad("actor_update_interval", "is 0: expected at least 1".into());
+        }
+        if self.target_update_interval == 0 {
+            return bad("target_update_interval", "is 0: expected at least 1".into());
         }
         if !(self.alpha.is_finite() && self.alpha > 0.0) {
             return bad(
@@ -357,7 +479,9 @@ impl SacConfig {
                 format!("is {}: expected a positive number", self.alpha),
             );
         }
-        if !self.target_entropy.is_finite() {
+        if let TargetEntropy::Value(v) = self.target_entropy
+            && !v.is_finite()
+        {
             return bad("target_entropy", "expected a finite number".into());
         }
         if self.log_std_min >= self.log_std_max

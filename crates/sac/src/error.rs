@@ -1,3 +1,5 @@
+//! The trainer crate's error type.
+
 /// Errors of the trainer crate.
 #[derive(Debug, thiserror::Error)]
 pub enum SacError {

@@ -1,3 +1,5 @@
+//! Multilayer perceptrons with explicit forward and backward passes on `gemm`.
+
 use crate::SimRng;
 use crate::gemm::{Mat, matmul};
 

@@ -1,4 +1,21 @@
+//! The replay buffer (flat preallocated columns, ring overwrite) and its minibatches.
+
 use crate::{SacError, SimRng};
+
+/// One stored transition, borrowed from the buffer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition<'a> {
+    /// Observation.
+    pub obs: &'a [f32],
+    /// Policy action in `[-1, 1]`.
+    pub action: &'a [f32],
+    /// Reward.
+    pub reward: f32,
+    /// Observation after the step (the true final one on truncation).
+    pub next_obs: &'a [f32],
+    /// Whether the episode terminated (no bootstrap).
+    pub terminated: bool,
+}
 
 /// One minibatch, as flat row-major columns. Preallocated and refilled by
 /// [`ReplayBuffer::sample_into`].
@@ -175,6 +192,18 @@ impl ReplayBuffer {
     /// Row `i`'s next observation.
     pub fn next_obs_rows(&self, i: usize) -> Vec<f32> {
         self.next_obs[i * self.obs_dim..(i + 1) * self.obs_dim].to_vec()
+    }
+
+    /// Row `i` (in storage order; row `cursor()` is the next one overwritten once full).
+    pub fn transition(&self, i: usize) -> Transition<'_> {
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        Transition {
+            obs: &self.obs[i * od..(i + 1) * od],
+            action: &self.action[i * ad..(i + 1) * ad],
+            reward: self.reward[i],
+            next_obs: &self.next_obs[i * od..(i + 1) * od],
+            terminated: self.terminated[i] != 0.0,
+        }
     }
 
     /// Restores length and cursor after loading columns (checkpoint).

@@ -1,10 +1,12 @@
+//! The training loop: vectorised stepping, replay, updates, evaluation and metrics rows.
+
 use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::Instant;
 
 use sacsim_envs::{Env, EnvOptions, ReacherOptions, VecEnv, WorkerPool, derive_seed, make_envs};
 
-use crate::{Agent, Batch, ReplayBuffer, SacConfig, SacError, UpdateStats};
+use crate::{Agent, Batch, ReplayBuffer, SacConfig, SacError, TargetEntropy, UpdateStats};
 
 /// Builds one environment copy (time limit included).
 pub type EnvFactory = dyn Fn() -> Result<Box<dyn Env>, sacsim_envs::EnvError>;
@@ -105,8 +107,10 @@ pub trait Callback {
 
 impl Callback for () {}
 
-#[derive(Debug, Default, Clone)]
-struct Accumulator {
+/// Sums since the last metrics row. Saved in checkpoints (all but `since`), so a resumed run
+/// writes the same rows as an uninterrupted one.
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
+pub(crate) struct Accumulator {
     updates: u64,
     /// Sums of critic loss, value loss and Q mean.
     stats: [f64; 3],
@@ -116,11 +120,12 @@ struct Accumulator {
     returns: f64,
     lengths: f64,
     env_steps: u64,
+    #[serde(skip)]
     since: Option<Instant>,
 }
 
 impl Accumulator {
-    fn add(&mut self, s: &UpdateStats, actor_updated: bool) {
+    fn add(&mut self, s: &UpdateStats) {
         self.updates += 1;
         for (a, v) in self
             .stats
@@ -129,7 +134,7 @@ impl Accumulator {
         {
             *a += v as f64;
         }
-        if actor_updated {
+        if s.actor_updated {
             self.actor_updates += 1;
             for (a, v) in self
                 .actor
@@ -203,11 +208,10 @@ pub struct Trainer {
     batch: Batch,
     pub(crate) env_steps: u64,
     pub(crate) episodes: u64,
-    pub(crate) updates_owed: f64,
     pub(crate) last_eval: Option<f64>,
     /// Set when training diverged: the state is no longer worth saving.
     pub(crate) diverged: Option<Diverged>,
-    acc: Accumulator,
+    pub(crate) acc: Accumulator,
     started: Instant,
     obs_prev: Vec<f64>,
     action_norm: Vec<f32>,
@@ -241,8 +245,11 @@ impl Trainer {
     }
 
     /// A trainer on environments from `factory` (e.g. a custom or toy environment).
+    ///
+    /// `target_entropy = auto` is resolved here to `-dim(A)` of the environment, so
+    /// [`Trainer::config`] (what a run folder keeps) holds the number used.
     pub fn with_factory(
-        config: SacConfig,
+        mut config: SacConfig,
         threads: usize,
         factory: &EnvFactory,
     ) -> Result<Self, SacError> {
@@ -257,6 +264,7 @@ impl Trainer {
         let mut venv = VecEnv::with_pool(envs, Arc::clone(&pool))?;
         let eval_venv = VecEnv::with_pool(eval_envs, Arc::clone(&pool))?;
         let (od, ad) = (venv.obs_dim(), venv.act_dim());
+        config.target_entropy = TargetEntropy::Value(config.target_entropy.resolve(ad));
         let space = venv.env(0).action_space().clone();
         venv.reset(derive_seed(config.seed, 0));
         let agent = Agent::new(&config, od, ad, pool);
@@ -269,7 +277,6 @@ impl Trainer {
             eval_venv,
             env_steps: 0,
             episodes: 0,
-            updates_owed: 0.0,
             last_eval: None,
             diverged: None,
             acc: Accumulator::default(),
@@ -332,6 +339,9 @@ impl Trainer {
         } else {
             self.agent
                 .act(self.venv.obs(), n, false, &mut self.action_norm);
+            if self.action_norm.iter().any(|a| !a.is_finite()) {
+                return Err(self.diverged_error("policy action"));
+            }
         }
         scale_actions(
             &self.action_norm,
@@ -360,25 +370,48 @@ impl Trainer {
         }
         self.env_steps += n as u64;
         self.acc.env_steps += n as u64;
+        let due = self.updates_due();
         if self.env_steps >= self.config.learning_starts {
-            self.updates_owed += n as f64 * self.config.updates_per_step;
-            while self.updates_owed >= 1.0 {
-                self.updates_owed -= 1.0;
+            while self.agent.updates() < due {
                 self.buffer
                     .sample_into(&mut self.batch, &mut self.agent.rng);
-                let actor_updated = self
-                    .agent
-                    .updates()
-                    .is_multiple_of(self.config.policy_frequency);
                 let stats = self.agent.update(&self.batch);
                 self.check_finite(&stats)?;
-                self.acc.add(&stats, actor_updated);
+                self.acc.add(&stats);
             }
         }
         Ok(())
     }
 
+    /// Gradient updates the schedule owes after `env_steps` steps: `floor(k * updates_per_step)`,
+    /// where `k` counts the transitions of the vectorised steps that ended at or past
+    /// `learning_starts`. A pure function of the step count (no running float), so a resumed
+    /// run updates exactly when an uninterrupted one does, and a ratio of 0.1 updates once
+    /// every 10 steps with no drift.
+    pub fn updates_due(&self) -> u64 {
+        let n = self.config.num_envs as u64;
+        let first = self.config.learning_starts.div_ceil(n).max(1);
+        let steps = self.env_steps / n;
+        if steps < first {
+            return 0;
+        }
+        let counted = (steps - first + 1) * n;
+        (counted as f64 * self.config.updates_per_step).floor() as u64
+    }
+
+    fn diverged_error(&self, quantity: &str) -> SacError {
+        SacError::Diverged {
+            step: self.env_steps,
+            update: self.agent.updates(),
+            quantity: quantity.to_string(),
+        }
+    }
+
+    /// Every statistic of the update, and every parameter its optimizer steps wrote.
     fn check_finite(&self, s: &UpdateStats) -> Result<(), SacError> {
+        if let Some(net) = s.non_finite {
+            return Err(self.diverged_error(&format!("a parameter of {net}")));
+        }
         let named = [
             ("critic loss", s.critic_loss),
             ("actor loss", s.actor_loss),
@@ -388,11 +421,7 @@ impl Trainer {
             ("Q value", s.q_mean),
         ];
         if let Some((name, _)) = named.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(SacError::Diverged {
-                step: self.env_steps,
-                update: self.agent.updates(),
-                quantity: name.to_string(),
-            });
+            return Err(self.diverged_error(name));
         }
         Ok(())
     }
@@ -400,11 +429,7 @@ impl Trainer {
     /// Checks every network parameter; the error names the first non-finite network.
     pub fn check_parameters(&self) -> Result<(), SacError> {
         match self.agent.first_non_finite_network() {
-            Some(name) => Err(SacError::Diverged {
-                step: self.env_steps,
-                update: self.agent.updates(),
-                quantity: format!("a parameter of {name}"),
-            }),
+            Some(name) => Err(self.diverged_error(&format!("a parameter of {name}"))),
             None => Ok(()),
         }
     }
@@ -457,7 +482,13 @@ impl Trainer {
             }
             let mut stop = false;
             if crossed(before, self.env_steps, self.config.eval_interval) {
-                let result = self.evaluate(self.config.eval_episodes);
+                let result = match self.evaluate(self.config.eval_episodes) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        self.diverged = Diverged::from_error(&e);
+                        return Err(e);
+                    }
+                };
                 self.last_eval = Some(result.mean());
                 stop |= cb.on_eval(&result).is_break();
             }
@@ -478,7 +509,9 @@ impl Trainer {
 
     /// Runs `episodes` episodes (at most the number of evaluation copies) with the
     /// deterministic policy on the evaluation copies, from the same start states every time.
-    pub fn evaluate(&mut self, episodes: usize) -> EvalResult {
+    /// A policy that yields a non-finite action is a [`SacError::Diverged`] at this step.
+    pub fn evaluate(&mut self, episodes: usize) -> Result<EvalResult, SacError> {
+        let updates = self.agent.updates();
         evaluate_policy(
             &mut self.agent,
             &mut self.eval_venv,
@@ -488,11 +521,20 @@ impl Trainer {
             &self.low,
             &self.high,
         )
+        .map_err(|e| match e {
+            SacError::Diverged { step, quantity, .. } => SacError::Diverged {
+                step,
+                update: updates,
+                quantity,
+            },
+            other => other,
+        })
     }
 }
 
 /// Deterministic evaluation of `agent` on the first `episodes` copies of `venv`, reset with
-/// `seed`; each copy's first episode counts.
+/// `seed`; each copy's first episode counts. A non-finite action is a [`SacError::Diverged`]
+/// naming `step` and the agent's update count.
 pub fn evaluate_policy(
     agent: &mut Agent,
     venv: &mut VecEnv,
@@ -501,7 +543,7 @@ pub fn evaluate_policy(
     step: u64,
     low: &[f64],
     high: &[f64],
-) -> EvalResult {
+) -> Result<EvalResult, SacError> {
     let n = venv.num_envs();
     let ad = venv.act_dim();
     let term_names: Vec<String> = venv
@@ -520,9 +562,15 @@ pub fn evaluate_policy(
     let mut env_action = vec![0.0f64; n * ad];
     while done.iter().take(episodes).any(|d| !d) {
         agent.act(venv.obs(), n, true, &mut action);
+        if action.iter().any(|a| !a.is_finite()) {
+            return Err(SacError::Diverged {
+                step,
+                update: agent.updates(),
+                quantity: "policy action (evaluation)".into(),
+            });
+        }
         scale_actions(&action, low, high, &mut env_action);
-        venv.step(&env_action)
-            .expect("policy actions are finite and of the right size");
+        venv.step(&env_action)?;
         for i in 0..n {
             if done[i] {
                 continue;
@@ -541,13 +589,13 @@ pub fn evaluate_policy(
         }
     }
     let k = episodes.min(n);
-    EvalResult {
+    Ok(EvalResult {
         step,
         returns: returns[..k].to_vec(),
         lengths: lengths[..k].to_vec(),
         term_names,
         term_sums: terms[..k].to_vec(),
-    }
+    })
 }
 
 /// Builds the built-in environments of a config (for evaluation outside a trainer).

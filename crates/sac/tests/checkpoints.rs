@@ -21,12 +21,25 @@ fn small() -> SacConfig {
 }
 
 fn saved(name: &str, c: &SacConfig) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (dir, ck, _) = saved_trainer(name, c);
+    (dir, ck)
+}
+
+fn saved_trainer(name: &str, c: &SacConfig) -> (std::path::PathBuf, std::path::PathBuf, Trainer) {
     let dir = tempdir(name);
     let factory = point_factory(1.0);
     let mut t = Trainer::with_factory(c.clone(), 1, &factory).unwrap();
     t.run(u64::MAX, &mut ()).unwrap();
     let ck = t.save_checkpoint(&dir).unwrap();
-    (dir, ck)
+    (dir, ck, t)
+}
+
+fn param_bits(t: &Trainer) -> Vec<Vec<u32>> {
+    t.agent()
+        .networks()
+        .iter()
+        .map(|n| n.params.iter().map(|p| p.to_bits()).collect())
+        .collect()
 }
 
 fn load_err(ck: &std::path::Path) -> String {
@@ -38,7 +51,7 @@ fn load_err(ck: &std::path::Path) -> String {
 
 #[test]
 fn checkpoint_files_are_listed_and_loadable() {
-    let (dir, ck) = saved("list", &small());
+    let (dir, ck, trained) = saved_trainer("list", &small());
     let all = list_checkpoints(&dir);
     assert_eq!(all.len(), 1);
     assert_eq!(latest_checkpoint(&dir).unwrap().step, 500);
@@ -64,6 +77,24 @@ fn checkpoint_files_are_listed_and_loadable() {
         assert!(names.contains(&n), "{n} missing from {names:?}");
     }
     assert_eq!(st.tensor("actor.fc1.weight").unwrap().shape(), &[32, 4]);
+    // It loads, for resuming and for evaluation, with every weight, the temperature, the
+    // counters and the replay buffer as saved.
+    let factory = point_factory(1.0);
+    let loaded = Trainer::load_checkpoint(&ck, 1, Some(&factory)).unwrap();
+    assert_eq!(param_bits(&loaded), param_bits(&trained));
+    assert_eq!(
+        loaded.agent().alpha().to_bits(),
+        trained.agent().alpha().to_bits()
+    );
+    assert_eq!(loaded.agent().updates(), trained.agent().updates());
+    assert_eq!(loaded.env_steps(), 500);
+    assert_eq!(loaded.buffer(), trained.buffer());
+    assert_eq!(loaded.config(), trained.config());
+    let (mut loaded, mut trained) = (loaded, trained);
+    assert_eq!(
+        loaded.evaluate(3).unwrap().returns,
+        trained.evaluate(3).unwrap().returns
+    );
 }
 
 #[test]
@@ -168,40 +199,55 @@ fn divergence_stops_training_and_keeps_the_last_checkpoint() {
 }
 
 /// A time-limit truncation is stored with `terminated = 0` and the true final observation as
-/// `next_obs`, so its target keeps the discounted next value.
+/// `next_obs`, so its target keeps the discounted next value. Every stored row of two episodes
+/// is read: within an episode `next_obs` is the next row's `obs`; at the truncation it is the
+/// episode's final observation, one action step from the last one, not the reset observation
+/// that starts the next row.
 #[test]
 fn truncated_transition_is_stored_for_bootstrapping() {
     let mut c = small();
     c.num_envs = 1;
-    c.total_steps = POINT_EPISODE as u64;
+    c.total_steps = 2 * POINT_EPISODE as u64;
     c.learning_starts = 1_000;
     let factory = point_factory(1.0);
     let mut t = Trainer::with_factory(c, 1, &factory).unwrap();
     t.run(u64::MAX, &mut ()).unwrap();
     let b = t.buffer();
-    assert_eq!(b.len(), POINT_EPISODE);
-    let mut batch = Batch::new(b.len(), 4, 2);
-    // Read every row in order by sampling from a buffer clone with a one-row view.
-    let mut rng = sacsim_envs::rng_from_seed(0);
-    b.sample_into(&mut batch, &mut rng);
-    assert!(batch.terminated.iter().all(|&d| d == 0.0));
+    assert_eq!(b.len(), 2 * POINT_EPISODE);
+    let mut truncations = 0;
+    for i in 0..b.len() {
+        let tr = b.transition(i);
+        assert!(!tr.terminated, "row {i}: the point env never terminates");
+        // The position moves by at most 0.1 per axis per step, and the goal stays.
+        for k in 0..2 {
+            assert!((tr.obs[k] - tr.next_obs[k]).abs() <= 0.1001, "row {i}");
+            assert!(
+                ((tr.obs[k] + tr.obs[k + 2]) - (tr.next_obs[k] + tr.next_obs[k + 2])).abs() < 1e-5,
+                "row {i}: same goal"
+            );
+        }
+        let last_of_episode = (i + 1) % POINT_EPISODE == 0;
+        if i + 1 < b.len() {
+            let next_row = b.transition(i + 1);
+            if last_of_episode {
+                truncations += 1;
+                assert_ne!(
+                    tr.next_obs, next_row.obs,
+                    "row {i}: next_obs is the final observation, not the reset one"
+                );
+            } else {
+                assert_eq!(tr.next_obs, next_row.obs, "row {i}");
+            }
+        }
+    }
+    assert_eq!(truncations, 1);
     // The target of a truncated row includes gamma * (soft value of next_obs).
+    let last = b.transition(POINT_EPISODE - 1);
     let (mut v, mut y) = ([0.0f32], [0.0f32]);
     losses::soft_value(&[2.0], &[3.0], &[0.5], 0.1, &mut v);
-    losses::bellman_target(&[-1.0], &[batch.terminated[0]], &v, 1.0, 0.99, &mut y);
+    let terminated = [if last.terminated { 1.0 } else { 0.0 }];
+    losses::bellman_target(&[-1.0], &terminated, &v, 1.0, 0.99, &mut y);
     assert!((y[0] - (-1.0 + 0.99 * (2.0 - 0.05))).abs() < 1e-6);
-    // The last transition's next_obs is the episode's final observation, not the reset one:
-    // its position is one action step (at most 0.1 per axis) from the previous one.
-    let last_obs = &b.obs_rows(POINT_EPISODE - 1);
-    let last_next = &b.next_obs_rows(POINT_EPISODE - 1);
-    assert!(
-        (last_obs[0] - last_next[0]).abs() <= 0.1001
-            && (last_obs[1] - last_next[1]).abs() <= 0.1001
-    );
-    // The goal part (goal - pos) is consistent with the same goal.
-    let goal_a = last_obs[0] + last_obs[2];
-    let goal_b = last_next[0] + last_next[2];
-    assert!((goal_a - goal_b).abs() < 1e-5);
 }
 
 #[test]

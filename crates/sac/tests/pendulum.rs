@@ -36,6 +36,6 @@ fn pendulum_preset_solves_pendulum() {
         .map(|e| e.1)
         .collect();
     assert!(late.iter().all(|&r| r >= -200.0), "late evals {late:?}");
-    let fresh = trainer.evaluate(10);
+    let fresh = trainer.evaluate(10).unwrap();
     assert!(fresh.mean() >= -200.0);
 }

@@ -1,3 +1,5 @@
+//! Robot descriptions read from URDF, with sacsim's extensions and element-precise errors.
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 

@@ -1,3 +1,5 @@
+//! The sim crate's error type.
+
 use std::path::PathBuf;
 
 /// Why a URDF file could not be turned into a [`crate::RobotDescription`].

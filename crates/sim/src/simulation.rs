@@ -1,3 +1,5 @@
+//! A URDF robot as one rapier multibody: torques, state, link poses.
+
 use std::path::Path;
 
 use rapier3d::prelude::*;

@@ -110,7 +110,6 @@ pub fn point_config() -> sacsim_sac::SacConfig {
     c.actor_lr = 1e-3;
     c.critic_lr = 1e-3;
     c.alpha_lr = 1e-3;
-    c.target_entropy = -2.0;
     c.eval_interval = 1_000;
     c.eval_episodes = 10;
     c.log_interval = 500;
