@@ -58,6 +58,27 @@ fn actions(n: usize, ad: usize, low: &[f64], high: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Steps per second of one environment stepped directly (no vectorisation), with a fixed
+/// spread of actions, resetting at episode ends; the median of `repeats`.
+fn single_env_rate(e: &mut dyn sacsim_envs::Env, repeats: usize) -> f64 {
+    let space = e.action_space().clone();
+    let acts = actions(997, space.dim(), &space.low, &space.high);
+    let (od, nt) = (e.observation_space().dim(), e.reward_terms().len());
+    let (mut obs, mut terms) = (vec![0.0; od], vec![0.0; nt]);
+    e.reset_into(Some(0), &mut obs);
+    let mut k = 0usize;
+    rate(repeats, 1.0, 0.3, |iters| {
+        for _ in 0..iters {
+            let a = &acts[(k % 997) * space.dim()..(k % 997 + 1) * space.dim()];
+            k += 1;
+            let info = e.step_into(a, &mut obs, &mut terms).expect("valid action");
+            if info.truncated || info.terminated {
+                e.reset_into(None, &mut obs);
+            }
+        }
+    })
+}
+
 fn bench_envs(args: &BenchArgs) -> Result<()> {
     let options = EnvOptions {
         reacher: ReacherOptions {
@@ -97,21 +118,7 @@ fn bench_envs(args: &BenchArgs) -> Result<()> {
         // One environment, stepped directly.
         let mut e = make_env(env, &options)?;
         let space = e.action_space().clone();
-        let acts = actions(997, space.dim(), &space.low, &space.high);
-        let (od, nt) = (e.observation_space().dim(), e.reward_terms().len());
-        let (mut obs, mut terms) = (vec![0.0; od], vec![0.0; nt]);
-        e.reset_into(Some(0), &mut obs);
-        let mut k = 0usize;
-        let sps = rate(args.repeats, 1.0, 0.3, |iters| {
-            for _ in 0..iters {
-                let a = &acts[(k % 997) * space.dim()..(k % 997 + 1) * space.dim()];
-                k += 1;
-                let info = e.step_into(a, &mut obs, &mut terms).expect("valid action");
-                if info.truncated || info.terminated {
-                    e.reset_into(None, &mut obs);
-                }
-            }
-        });
+        let sps = single_env_rate(e.as_mut(), args.repeats);
         print(env, "single", 1, 1, sps);
         for n in [1usize, 16, 64, 256] {
             for threads in [1usize, 2] {
@@ -329,11 +336,92 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Cases whose reference elbow reaches this (rad) press against the ±3.0 rad limit.
+const LIMIT_ELBOW: f64 = 2.9;
+
+fn bench_fidelity(args: &BenchArgs) -> Result<()> {
+    use sacsim_envs::golden::{REACHER_V5_MUJOCO_CASES, ReacherFile, reacher_fidelity};
+    let (text, source) = match &args.cases {
+        Some(path) => (
+            std::fs::read_to_string(path)
+                .with_context(|| format!("--cases {}: cannot read the file", path.display()))?,
+            path.display().to_string(),
+        ),
+        None => (
+            REACHER_V5_MUJOCO_CASES.to_string(),
+            "the 24 built-in MuJoCo Reacher-v5 cases".to_string(),
+        ),
+    };
+    let file: ReacherFile = serde_json::from_str(&text)
+        .with_context(|| format!("--cases {source}: not a file of Reacher cases"))?;
+    let settings = match args.substeps {
+        Some(0) => bail!("--substeps 0: expected at least 1"),
+        Some(n) => vec![n],
+        None => vec![2, 4, 6, 8, 12, 16],
+    };
+    for substeps in settings {
+        let options = ReacherOptions { substeps };
+        // (mean error mm, return error %) worst of the clear and of the limit cases.
+        let mut worst = [(0.0f64, 0.0f64); 2];
+        let mut count = [0usize; 2];
+        if !args.json {
+            println!("reacher, {substeps} substeps per 0.02 s step, against {source}:");
+            println!("case  elbow max  mean error  max error  return (sacsim vs reference)");
+        }
+        for (i, case) in file.cases.iter().enumerate() {
+            let f = reacher_fidelity(case, options)
+                .with_context(|| format!("--cases {source}: case {i}"))?;
+            let limit = f.reference_max_elbow >= LIMIT_ELBOW;
+            let (mean_mm, ret_pct) = (f.mean_tip_error * 1e3, f.relative_return_error() * 100.0);
+            let w = &mut worst[limit as usize];
+            w.0 = w.0.max(mean_mm);
+            w.1 = w.1.max(ret_pct);
+            count[limit as usize] += 1;
+            if args.json {
+                println!(
+                    "{}",
+                    json!({"substeps": substeps, "case": i, "limit": limit,
+                        "reference_max_elbow": f.reference_max_elbow,
+                        "mean_tip_error_m": f.mean_tip_error, "max_tip_error_m": f.max_tip_error,
+                        "return": f.episode_return, "reference_return": f.reference_return})
+                );
+            } else {
+                println!(
+                    "{i:4}  {:9.2}  {mean_mm:7.2} mm  {:6.2} mm  {:.3} vs {:.3} ({ret_pct:.2}%){}",
+                    f.reference_max_elbow,
+                    f.max_tip_error * 1e3,
+                    f.episode_return,
+                    f.reference_return,
+                    if limit { "  limit" } else { "" }
+                );
+            }
+        }
+        let mut env = make_env(EnvKind::Reacher, &EnvOptions { reacher: options })?;
+        let us = 1e6 / single_env_rate(env.as_mut(), args.repeats);
+        if args.json {
+            println!(
+                "{}",
+                json!({"substeps": substeps, "clear_cases": count[0], "limit_cases": count[1],
+                    "clear_worst_mean_mm": worst[0].0, "clear_worst_return_pct": worst[0].1,
+                    "limit_worst_mean_mm": worst[1].0, "limit_worst_return_pct": worst[1].1,
+                    "us_per_env_step": us})
+            );
+        } else {
+            println!(
+                "substeps {substeps}: {} clear cases: worst mean error {:.2} mm, worst return error {:.2}%; {} limit cases: worst mean error {:.2} mm, worst return error {:.2}%; {us:.1} us per env step (one env, median of {})",
+                count[0], worst[0].0, worst[0].1, count[1], worst[1].0, worst[1].1, args.repeats
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn run(args: BenchArgs) -> Result<i32> {
     match args.what {
         BenchWhat::Envs => bench_envs(&args)?,
         BenchWhat::Sac => bench_sac(&args)?,
         BenchWhat::Learn => bench_learn(&args)?,
+        BenchWhat::Fidelity => bench_fidelity(&args)?,
     }
     Ok(0)
 }

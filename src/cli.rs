@@ -166,6 +166,9 @@ pub enum BenchWhat {
     Sac,
     /// Learning curves and wall-clock time to threshold over several seeds.
     Learn,
+    /// Reacher against the 24 recorded MuJoCo Reacher-v5 trajectories: per-case fingertip and
+    /// return error, worst figures of the clear and the limit cases, cost per env step.
+    Fidelity,
 }
 
 #[derive(Debug, Args)]
@@ -194,9 +197,13 @@ pub struct BenchArgs {
     /// `learn`: evaluation threshold [default: -200 for pendulum, -3.75 for reacher].
     #[arg(long)]
     pub threshold: Option<f64>,
-    /// `envs`: Reacher solver substeps [default: 6].
+    /// `envs`: Reacher solver substeps [default: 6]; `fidelity`: the one setting to measure
+    /// [default: each of 2, 4, 6, 8, 12, 16].
     #[arg(long)]
     pub substeps: Option<usize>,
+    /// `fidelity`: a JSON file of recorded cases [default: the 24 built-in MuJoCo cases].
+    #[arg(long, value_name = "FILE")]
+    pub cases: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Args)]

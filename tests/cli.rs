@@ -616,6 +616,33 @@ fn value_network_variant_trains_from_the_cli() {
         text.contains("vf.fc1.weight") && text.contains("vf_target.fc1.weight"),
         "value network saved"
     );
+    // --variant sac-v selects its preset: fixed temperature, reward scale, its own tau.
+    let config = std::fs::read_to_string(tmp.path().join("v/config.toml")).unwrap();
+    for line in [
+        "variant = \"sac-v\"",
+        "autotune = false",
+        "alpha = 1.0",
+        "tau = 0.01",
+        "reward_scale = 5.0",
+        "target_entropy = -1.0",
+    ] {
+        assert!(config.lines().any(|l| l == line), "{line} in:\n{config}");
+    }
+    // ...and so does --set variant=sac-v; automatic temperature stays one --set away.
+    train_tiny(
+        tmp.path(),
+        "w",
+        &[
+            "--set",
+            "variant=sac-v",
+            "--set",
+            "autotune=true",
+            "--steps",
+            "300",
+        ],
+    );
+    let config = std::fs::read_to_string(tmp.path().join("w/config.toml")).unwrap();
+    assert!(config.contains("autotune = true") && config.contains("reward_scale = 5.0"));
 }
 
 #[test]

@@ -230,4 +230,37 @@ fn bench_commands_print_json_lines() {
             assert!(r.get(k).is_some(), "{k} missing from {r}");
         }
     }
+    // The fidelity table's rows: one per case, then the summary of the setting.
+    let out = ok(
+        tmp.path(),
+        &[
+            "bench",
+            "fidelity",
+            "--substeps",
+            "6",
+            "--repeats",
+            "1",
+            "--json",
+        ],
+    );
+    let rows: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 25);
+    let limit_cases = rows[..24]
+        .iter()
+        .filter(|r| r["limit"].as_bool().unwrap())
+        .count();
+    let summary = &rows[24];
+    assert_eq!(
+        summary["clear_cases"].as_u64().unwrap(),
+        24 - limit_cases as u64
+    );
+    assert_eq!(summary["limit_cases"].as_u64().unwrap(), limit_cases as u64);
+    let clear = summary["clear_worst_mean_mm"].as_f64().unwrap();
+    assert!(clear > 0.0 && clear < 5.0, "{summary}");
+    assert!(summary["us_per_env_step"].as_f64().unwrap() > 0.0);
+    let e = fails(tmp.path(), &["bench", "fidelity", "--cases", "nope.json"]);
+    assert!(e.contains("nope.json"), "{e}");
 }

@@ -34,6 +34,10 @@ pub struct PendulumCase {
     pub rewards: Vec<f64>,
 }
 
+/// The 24 Reacher-v5 trajectories recorded from MuJoCo that sacsim's Reacher is measured
+/// against (`sacsim bench fidelity`, the golden tests), as JSON ([`ReacherFile`]).
+pub const REACHER_V5_MUJOCO_CASES: &str = include_str!("../tests/data/reacher_v5_mujoco.json");
+
 /// A file of Reacher cases.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ReacherFile {

@@ -16,29 +16,43 @@ fn within_30s<T: Send + 'static>(body: impl FnOnce() -> T + Send + 'static) -> T
     std::thread::spawn(move || {
         let _ = tx.send(body());
     });
-    rx.recv_timeout(Duration::from_secs(30))
-        .expect("the pool hung: run did not return within 30 s")
+    match rx.recv_timeout(Duration::from_secs(30)) {
+        Ok(v) => v,
+        Err(mpsc::RecvTimeoutError::Timeout) => panic!("the pool hung: no return within 30 s"),
+        Err(mpsc::RecvTimeoutError::Disconnected) => {
+            panic!("the pool panicked outside the task (see above) instead of re-raising it")
+        }
+    }
 }
 
 /// `run` with tasks that panic on threads chosen by `panics_here(is_caller)`; returns whether
 /// `run` panicked, the panic message, and how many tasks had finished when `run` returned.
+/// Asserts that no task was still running when `run` returned.
 fn run_with_panics(pool: &WorkerPool, panics_here: fn(bool) -> bool) -> (bool, String, usize) {
     let caller = std::thread::current().id();
+    let started = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
     // A value on the caller's stack that every task reads: it must outlive every task.
     let on_stack = vec![1u64; 1024];
     let result = catch_unwind(AssertUnwindSafe(|| {
         pool.run(TASKS, &|_| {
             let is_caller = std::thread::current().id() == caller;
-            std::thread::sleep(Duration::from_millis(3));
             if panics_here(is_caller) {
+                std::thread::sleep(Duration::from_millis(3));
                 panic!("task panicked on purpose");
             }
+            started.fetch_add(1, Ordering::SeqCst);
+            std::thread::sleep(Duration::from_millis(3));
             assert_eq!(on_stack.iter().sum::<u64>(), 1024);
             finished.fetch_add(1, Ordering::SeqCst);
         });
     }));
     let done_at_return = finished.load(Ordering::SeqCst);
+    assert_eq!(
+        started.load(Ordering::SeqCst),
+        done_at_return,
+        "run returned while a task was still running"
+    );
     let message = match &result {
         Err(p) => p
             .downcast_ref::<&str>()

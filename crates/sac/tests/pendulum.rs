@@ -1,10 +1,11 @@
-//! The Pendulum preset solves Pendulum-v1: deterministic evaluation mean of at least -200 over
-//! 10 episodes within the preset's step budget, seed 0 (about 20 s on two cores).
+//! The Pendulum presets solve Pendulum-v1: deterministic evaluation mean of at least -200 over
+//! 10 episodes within the preset's step budget, seed 0, for `sac` (about 20 s on two cores)
+//! and for `sac-v` as shipped (fixed temperature and reward scale; about 40 s).
 
 use std::ops::ControlFlow;
 
 use sacsim_envs::EnvKind;
-use sacsim_sac::{Callback, EvalResult, SacConfig, Trainer};
+use sacsim_sac::{Callback, EvalResult, SacConfig, Trainer, Variant};
 
 struct Evals(Vec<(u64, f64)>);
 
@@ -17,7 +18,17 @@ impl Callback for Evals {
 
 #[test]
 fn pendulum_preset_solves_pendulum() {
-    let config = SacConfig::preset(EnvKind::Pendulum);
+    solves(SacConfig::preset(EnvKind::Pendulum));
+}
+
+#[test]
+fn pendulum_sac_v_preset_solves_pendulum() {
+    let config = SacConfig::preset_for(EnvKind::Pendulum, Variant::SacV);
+    assert!(!config.autotune && config.reward_scale > 1.0);
+    solves(config);
+}
+
+fn solves(config: SacConfig) {
     assert_eq!(config.seed, 0);
     assert_eq!(config.eval_episodes, 10);
     let budget = config.total_steps;
