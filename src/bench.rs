@@ -81,11 +81,10 @@ fn single_env_rate(e: &mut dyn sacsim_envs::Env, repeats: usize) -> f64 {
 
 fn bench_envs(args: &BenchArgs) -> Result<()> {
     let options = EnvOptions {
-        reacher: ReacherOptions {
-            substeps: args
-                .substeps
+        reacher: ReacherOptions::with_substeps(
+            args.substeps
                 .unwrap_or(sacsim_envs::REACHER_DEFAULT_SUBSTEPS),
-        },
+        ),
     };
     if !args.json {
         println!(
@@ -360,12 +359,24 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
         None => vec![2, 4, 6, 8, 12, 16],
     };
     for substeps in settings {
-        let options = ReacherOptions { substeps };
+        let elbow_soft_limit = args.solref.map(|[tc, dr]| sacsim_envs::SoftLimit {
+            timeconst: tc,
+            dampratio: dr,
+            ..sacsim_envs::SoftLimit::default()
+        });
+        let options = ReacherOptions {
+            substeps,
+            elbow_soft_limit,
+        };
         // (mean error mm, return error %) worst of the clear and of the limit cases.
         let mut worst = [(0.0f64, 0.0f64); 2];
         let mut count = [0usize; 2];
         if !args.json {
-            println!("reacher, {substeps} substeps per 0.02 s step, against {source}:");
+            let limit = match args.solref {
+                Some([tc, dr]) => format!("elbow solref {tc} {dr} (MuJoCo's default solimp)"),
+                None => "elbow limit as in reacher.urdf".to_string(),
+            };
+            println!("reacher, {substeps} substeps per 0.02 s step, {limit}, against {source}:");
             println!("case  elbow max  mean error  max error  return (sacsim vs reference)");
         }
         for (i, case) in file.cases.iter().enumerate() {
@@ -401,7 +412,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
         if args.json {
             println!(
                 "{}",
-                json!({"substeps": substeps, "clear_cases": count[0], "limit_cases": count[1],
+                json!({"substeps": substeps, "solref": args.solref, "clear_cases": count[0], "limit_cases": count[1],
                     "clear_worst_mean_mm": worst[0].0, "clear_worst_return_pct": worst[0].1,
                     "limit_worst_mean_mm": worst[1].0, "limit_worst_return_pct": worst[1].1,
                     "us_per_env_step": us})

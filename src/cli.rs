@@ -201,6 +201,10 @@ pub struct BenchArgs {
     /// [default: each of 2, 4, 6, 8, 12, 16].
     #[arg(long)]
     pub substeps: Option<usize>,
+    /// `fidelity`: replace the elbow soft limit's solref of reacher.urdf by TIMECONST,DAMPRATIO
+    /// (solimp stays MuJoCo's default), to calibrate it.
+    #[arg(long, value_name = "TIMECONST,DAMPRATIO", value_parser = parse_solref)]
+    pub solref: Option<[f64; 2]>,
     /// `fidelity`: a JSON file of recorded cases [default: the 24 built-in MuJoCo cases].
     #[arg(long, value_name = "FILE")]
     pub cases: Option<std::path::PathBuf>,
@@ -242,4 +246,17 @@ pub fn parse_seeds(s: &str) -> anyhow::Result<Vec<u64>> {
         }
     }
     Ok(out)
+}
+
+/// `TIMECONST,DAMPRATIO`, both > 0.
+fn parse_solref(s: &str) -> Result<[f64; 2], String> {
+    let parts: Result<Vec<f64>, _> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match parts.as_deref() {
+        Ok([tc, dr]) if *tc > 0.0 && *dr > 0.0 && tc.is_finite() && dr.is_finite() => {
+            Ok([*tc, *dr])
+        }
+        _ => Err(format!(
+            "'{s}': expected two numbers TIMECONST,DAMPRATIO, both > 0, such as 0.02,1"
+        )),
+    }
 }

@@ -133,7 +133,7 @@ fn replay_reacher(
     seed: u64,
 ) -> Result<()> {
     let mut env = TimeLimit::new(
-        Reacher::new(ReacherOptions { substeps })?,
+        Reacher::new(ReacherOptions::with_substeps(substeps))?,
         REACHER_MAX_EPISODE_STEPS,
     );
     let space = env.action_space().clone();

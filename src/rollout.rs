@@ -37,7 +37,7 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
                 .iter()
                 .enumerate()
                 .map(|(i, c)| {
-                    golden::rollout_reacher(c, ReacherOptions { substeps })
+                    golden::rollout_reacher(c, ReacherOptions::with_substeps(substeps))
                         .with_context(|| format!("case {i}"))
                 })
                 .collect::<Result<Vec<_>>>()?;

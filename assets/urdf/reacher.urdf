@@ -2,7 +2,7 @@
 <!-- The two-link planar arm of the Reacher task, mirroring the reference MuJoCo model
      (Gymnasium reacher.xml): capsules of radius 0.01 and length 0.1 at density 1000, a fingertip
      sphere 0.11 along the second link, hinges about z at z = 0.01, armature 1 and damping 1 on
-     both joints, gear 200, elbow limited to [-3, 3] rad. Gravity acts along -z, across the hinges,
+     both joints, gear 200, elbow limited to [-3, 3] rad by a soft limit like the reference's. Gravity acts along -z, across the hinges,
      so it does no work. Joints carry no friction; the arm makes no contacts. -->
 <robot name="reacher" xmlns:sacsim="urn:sacsim">
   <material name="arm"><color rgba="0.0 0.4 0.6 1"/></material>
@@ -73,6 +73,12 @@
     <limit lower="-3.0" upper="3.0" effort="200" velocity="1000"/>
     <dynamics damping="1.0"/>
     <sacsim:armature value="1.0"/>
+    <!-- The reference's elbow limit is soft (MuJoCo's default solref 0.02 1, solimp 0.9 0.95
+         0.001 0.5 2). sacsim integrates the same constraint model implicitly (backward Euler),
+         which adds damping, so its time constant and damping ratio are calibrated on the 15
+         recorded cases that press the limit: 0.0225 0.8 sits in the middle of the basin of the
+         worst mean fingertip error (ARCHITECTURE.md, docs/bench/limit_calibration.txt). -->
+    <sacsim:soft_limit solref="0.0225 0.8" solimp="0.9 0.95 0.001 0.5 2"/>
   </joint>
 
   <joint name="fingertip_joint" type="fixed">

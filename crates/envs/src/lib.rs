@@ -32,5 +32,6 @@ pub use pool::WorkerPool;
 pub use reacher::*;
 pub use registry::{EnvKind, EnvOptions, make_env, make_envs, make_vec_env};
 pub use rng::{SimRng, derive_seed, rng_from_seed, uniform, uniform01};
+pub use sacsim_sim::SoftLimit;
 pub use space::BoxSpace;
 pub use vec_env::{VecEnv, VecEnvSnapshot};

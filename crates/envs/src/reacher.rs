@@ -1,6 +1,6 @@
 //! The Reacher-v5 task on the rapier two-link arm loaded from its URDF.
 
-use sacsim_sim::{RobotDescription, SimParameters, Simulation};
+use sacsim_sim::{RobotDescription, SimParameters, Simulation, SoftLimit};
 
 use crate::rng::{SimRng, rng_from_seed, uniform};
 use crate::{BoxSpace, Env, EnvError, EnvSnapshot, StepInfo, validate_action};
@@ -10,9 +10,10 @@ pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf")
 /// Physics time per environment step (s): the reference's 2 frames of 0.01 s.
 pub const REACHER_DT: f64 = 0.02;
 /// Default solver substeps per environment step (each 0.02 / 6 = 3.3 ms): mean fingertip error
-/// at most 3.1 mm on the reference cases clear of the elbow limit.
+/// at most 3.1 mm on the reference cases clear of the elbow limit, 9.3 mm on those that press it.
 pub const REACHER_DEFAULT_SUBSTEPS: usize = 6;
-/// High-fidelity substeps per environment step (each 1.7 ms): at most 1.6 mm on those cases.
+/// High-fidelity substeps per environment step (each 1.7 ms): at most 1.6 mm on the clear
+/// cases, 8.4 mm on the limit cases.
 pub const REACHER_HIGH_FIDELITY_SUBSTEPS: usize = 12;
 /// Episode length: truncated after this many steps.
 pub const REACHER_MAX_EPISODE_STEPS: usize = 50;
@@ -38,12 +39,26 @@ pub const REACHER_REWARD_THRESHOLD: f64 = -3.75;
 pub struct ReacherOptions {
     /// Solver substeps per 0.02 s environment step. Default [`REACHER_DEFAULT_SUBSTEPS`].
     pub substeps: usize,
+    /// Replaces the elbow's soft limit of `reacher.urdf` (for calibration: `sacsim bench
+    /// fidelity --solref`). Default `None`: the URDF's.
+    pub elbow_soft_limit: Option<SoftLimit>,
+}
+
+impl ReacherOptions {
+    /// The default options with `substeps` solver substeps.
+    pub fn with_substeps(substeps: usize) -> Self {
+        ReacherOptions {
+            substeps,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for ReacherOptions {
     fn default() -> Self {
         ReacherOptions {
             substeps: REACHER_DEFAULT_SUBSTEPS,
+            elbow_soft_limit: None,
         }
     }
 }
@@ -79,8 +94,9 @@ impl Default for ReacherOptions {
 ///
 /// **Reference.** Gymnasium 1.4.0 `Reacher-v5` on MuJoCo. The task (observation, reward, resets,
 /// episode) is the same; the dynamics come from rapier: one 0.02 s step with `substeps` solver
-/// substeps (first-order, semi-implicit) where the reference takes two 0.01 s RK4 steps, and a
-/// hard elbow limit where the reference's is soft. The observation uses the final state (the
+/// substeps (first-order, semi-implicit) where the reference takes two 0.01 s RK4 steps, and the
+/// elbow's soft limit is MuJoCo's constraint model integrated implicitly, with its `solref`
+/// calibrated to the recorded cases (`reacher.urdf`, ARCHITECTURE.md). The observation uses the final state (the
 /// reference's fingertip is from its last RK4 stage, a difference of up to 5e-6).
 #[derive(Debug)]
 pub struct Reacher {
@@ -102,12 +118,23 @@ impl Reacher {
                 "reacher substeps is 0: expected at least 1".into(),
             ));
         }
-        let description = RobotDescription::from_str_with_base(
+        let mut description = RobotDescription::from_str_with_base(
             REACHER_URDF,
             "assets/urdf/reacher.urdf",
             std::path::Path::new("assets/urdf"),
         )
         .map_err(|e| EnvError::BadOption(e.to_string()))?;
+        if let Some(soft) = options.elbow_soft_limit {
+            if !(soft.timeconst > 0.0 && soft.dampratio > 0.0) {
+                return Err(EnvError::BadOption(format!(
+                    "reacher elbow solref {} {}: expected a time constant and a damping ratio > 0",
+                    soft.timeconst, soft.dampratio
+                )));
+            }
+            for j in description.joints.iter_mut().filter(|j| j.name == "joint1") {
+                j.soft_limit = Some(soft);
+            }
+        }
         let params = SimParameters {
             dt: REACHER_DT,
             substeps: options.substeps,

@@ -46,7 +46,12 @@ fn fidelity(substeps: usize) -> Vec<(usize, ReacherFidelity)> {
     file.cases
         .iter()
         .enumerate()
-        .map(|(i, c)| (i, reacher_fidelity(c, ReacherOptions { substeps }).unwrap()))
+        .map(|(i, c)| {
+            (
+                i,
+                reacher_fidelity(c, ReacherOptions::with_substeps(substeps)).unwrap(),
+            )
+        })
         .collect()
 }
 
@@ -115,68 +120,72 @@ fn check_every_case(substeps: usize, bounds: &[(f64, f64); 24]) -> [(f64, f64); 
 const DEFAULT_BOUNDS: [(f64, f64); 24] = [
     (1.69, 0.02),
     (0.22, 0.14),
-    (3.49, 0.08),
-    (13.74, 0.47),
-    (6.17, 0.03),
-    (32.72, 2.97),
+    (3.31, 0.04),
+    (6.67, 0.12),
+    (5.28, 0.03),
+    (4.41, 0.29),
     (0.05, 0.02),
-    (2.29, 0.14),
-    (54.93, 2.22),
-    (5.09, 0.02),
-    (3.15, 0.22),
+    (1.72, 0.07),
+    (4.11, 0.08),
+    (10.26, 0.02),
+    (1.52, 0.02),
     (0.05, 0.02),
-    (2.05, 0.03),
+    (1.13, 0.10),
     (3.20, 0.03),
-    (37.14, 0.09),
-    (69.72, 3.23),
+    (3.21, 0.02),
+    (3.78, 0.21),
     (0.30, 0.12),
-    (2.56, 0.02),
-    (57.32, 0.04),
-    (4.41, 0.02),
+    (1.75, 0.03),
+    (7.53, 0.09),
+    (2.85, 0.02),
     (3.43, 0.04),
     (0.05, 0.02),
-    (3.47, 0.06),
+    (2.71, 0.02),
     (3.14, 0.03),
 ];
 /// The same at the high-fidelity setting (12 substeps).
 const HIGH_FIDELITY_BOUNDS: [(f64, f64); 24] = [
     (0.87, 0.02),
     (0.14, 0.08),
-    (1.97, 0.08),
-    (13.83, 0.48),
-    (7.44, 0.05),
-    (32.74, 2.97),
+    (1.78, 0.05),
+    (7.98, 0.15),
+    (9.22, 0.06),
+    (6.44, 0.51),
     (0.05, 0.02),
-    (1.55, 0.12),
-    (65.89, 2.77),
-    (8.92, 0.02),
-    (2.69, 0.23),
+    (0.97, 0.05),
+    (1.43, 0.04),
+    (8.64, 0.02),
+    (1.21, 0.04),
     (0.05, 0.02),
-    (1.62, 0.07),
+    (0.67, 0.06),
     (1.62, 0.03),
-    (44.19, 0.12),
-    (84.56, 3.51),
+    (7.31, 0.02),
+    (3.54, 0.20),
     (0.18, 0.07),
-    (1.91, 0.03),
-    (62.51, 0.09),
-    (3.36, 0.02),
+    (1.04, 0.03),
+    (5.30, 0.07),
+    (2.20, 0.02),
     (1.74, 0.03),
     (0.05, 0.02),
-    (2.35, 0.08),
+    (1.72, 0.04),
     (1.60, 0.02),
 ];
 
 /// Every one of the 24 cases at the default setting is held to its own bound; the clear cases
-/// (elbow below 2.9 rad) also to the targets: 5 mm mean error and 1% return error.
+/// (elbow below 2.9 rad) also to 5 mm mean error and 1% return error (reached 3.07 mm, 0.11%),
+/// the 15 cases that press the elbow's soft limit to 15 mm and 1% (reached 9.28 mm, 0.25%).
 #[test]
 fn reacher_default_setting_tracks_reference() {
-    let [clear, _limit] = check_every_case(REACHER_DEFAULT_SUBSTEPS, &DEFAULT_BOUNDS);
+    let [clear, limit] = check_every_case(REACHER_DEFAULT_SUBSTEPS, &DEFAULT_BOUNDS);
     assert!(clear.0 <= 5.0 && clear.1 <= 1.0, "{clear:?}");
+    assert!(limit.0 <= 15.0 && limit.1 <= 1.0, "{limit:?}");
 }
 
-/// The high-fidelity setting: every case within its bound, the clear cases within 2 mm.
+/// The high-fidelity setting: every case within its bound, the clear cases within 2 mm
+/// (reached 1.54 mm), the limit cases within 15 mm and 1% (reached 8.34 mm, 0.45%).
 #[test]
 fn reacher_high_fidelity_setting_tracks_reference() {
-    let [clear, _limit] = check_every_case(REACHER_HIGH_FIDELITY_SUBSTEPS, &HIGH_FIDELITY_BOUNDS);
+    let [clear, limit] = check_every_case(REACHER_HIGH_FIDELITY_SUBSTEPS, &HIGH_FIDELITY_BOUNDS);
     assert!(clear.0 <= 2.0, "{clear:?}");
+    assert!(limit.0 <= 15.0 && limit.1 <= 1.0, "{limit:?}");
 }

@@ -234,9 +234,7 @@ impl Trainer {
     /// A trainer on the config's built-in environment, using `threads` threads.
     pub fn new(config: SacConfig, threads: usize) -> Result<Self, SacError> {
         let options = EnvOptions {
-            reacher: ReacherOptions {
-                substeps: config.reacher_substeps,
-            },
+            reacher: ReacherOptions::with_substeps(config.reacher_substeps),
         };
         let kind = config.env;
         Self::with_factory(config, threads, &move || {
@@ -604,9 +602,7 @@ pub fn make_config_envs(
     num_envs: usize,
 ) -> Result<Vec<Box<dyn Env>>, SacError> {
     let options = EnvOptions {
-        reacher: ReacherOptions {
-            substeps: config.reacher_substeps,
-        },
+        reacher: ReacherOptions::with_substeps(config.reacher_substeps),
     };
     Ok(make_envs(config.env, &options, num_envs)?)
 }

@@ -189,8 +189,79 @@ pub struct JointInfo {
     /// Gear from the joint's `<transmission>` `<mechanicalReduction>`: the joint effort is
     /// `gear * control`. 1 unless declared.
     pub gear: f64,
+    /// MuJoCo-style soft position limit from the `<sacsim:soft_limit>` extension; `None` (a hard
+    /// limit) unless declared.
+    pub soft_limit: Option<SoftLimit>,
     /// Index of this joint's coordinate in `q`/`qd`; `None` for fixed joints.
     pub dof: Option<usize>,
+}
+
+/// A soft position limit with MuJoCo's constraint parameters, from
+/// `<sacsim:soft_limit solref="timeconst dampratio" solimp="dmin dmax width midpoint power"/>`
+/// directly inside a `<joint>` that has a `<limit>` (both attributes optional, MuJoCo's defaults
+/// `0.02 1` and `0.9 0.95 0.001 0.5 2`).
+///
+/// While the joint is past a limit by `r`, the joint's acceleration along it is MuJoCo's
+/// `a1 = (1 - d) a0 + d aref` with `aref = -b v - k r`, `b = 2 / (dmax timeconst)`,
+/// `k = d(r) / (dmax^2 timeconst^2 dampratio^2)` and the impedance `d(r)` rising from `dmin` to
+/// `dmax` over `width`: the limit absorbs the fraction `d` of the effort pushing into it and acts
+/// as a one-sided implicit spring-damper (see ARCHITECTURE.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftLimit {
+    /// Time constant of the limit's reference dynamics (s), > 0.
+    pub timeconst: f64,
+    /// Damping ratio of the reference dynamics, > 0.
+    pub dampratio: f64,
+    /// Impedance at zero violation, in (0, 1).
+    pub dmin: f64,
+    /// Impedance at `width` of violation and beyond, in `[dmin, 1)`.
+    pub dmax: f64,
+    /// Violation over which the impedance rises (rad or m), > 0.
+    pub width: f64,
+    /// Midpoint of the impedance's sigmoid, in (0, 1).
+    pub midpoint: f64,
+    /// Power of the impedance's sigmoid, >= 1.
+    pub power: f64,
+}
+
+impl Default for SoftLimit {
+    /// MuJoCo's defaults: `solref = 0.02 1`, `solimp = 0.9 0.95 0.001 0.5 2`.
+    fn default() -> Self {
+        SoftLimit {
+            timeconst: 0.02,
+            dampratio: 1.0,
+            dmin: 0.9,
+            dmax: 0.95,
+            width: 0.001,
+            midpoint: 0.5,
+            power: 2.0,
+        }
+    }
+}
+
+impl SoftLimit {
+    /// MuJoCo's impedance `d(r)` at violation `r >= 0`.
+    pub fn impedance(&self, r: f64) -> f64 {
+        let x = (r / self.width).clamp(0.0, 1.0);
+        let y = if self.power == 1.0 || x == 0.0 || x == 1.0 {
+            x
+        } else if x <= self.midpoint {
+            x.powf(self.power) / self.midpoint.powf(self.power - 1.0)
+        } else {
+            1.0 - (1.0 - x).powf(self.power) / (1.0 - self.midpoint).powf(self.power - 1.0)
+        };
+        self.dmin + y * (self.dmax - self.dmin)
+    }
+
+    /// `(d, k, b)` at violation `r`: impedance, reference stiffness and damping (per unit of
+    /// effective inertia).
+    pub fn coefficients(&self, r: f64) -> (f64, f64, f64) {
+        let d = self.impedance(r);
+        let tc = self.timeconst;
+        let k = d / (self.dmax * self.dmax * tc * tc * self.dampratio * self.dampratio);
+        let b = 2.0 / (self.dmax * tc);
+        (d, k, b)
+    }
 }
 
 /// A validated robot description read from a URDF file.
@@ -224,6 +295,8 @@ struct Extras {
     gear: HashMap<String, f64>,
     /// Joints that have a `<limit>` element.
     has_limit: Vec<String>,
+    /// Joint name -> soft limit.
+    soft_limit: HashMap<String, SoftLimit>,
 }
 
 impl RobotDescription {
@@ -316,6 +389,57 @@ fn parse_number(text: &str, path: &Path, element: &str, attr: &str) -> Result<f6
         });
     }
     Ok(value)
+}
+
+/// Reads `solref` and `solimp` of a `<sacsim:soft_limit>` element, checking every value.
+fn parse_soft_limit(e: &BytesStart, path: &Path, context: &str) -> Result<SoftLimit, UrdfError> {
+    let bad = |message: String| UrdfError::Invalid {
+        path: path.to_path_buf(),
+        element: context.to_string(),
+        message,
+    };
+    let numbers = |key: &str, count: usize, form: &str| -> Result<Option<Vec<f64>>, UrdfError> {
+        let Some(text) = attribute(e, key) else {
+            return Ok(None);
+        };
+        let values = text
+            .split_whitespace()
+            .map(|t| parse_number(t, path, context, key))
+            .collect::<Result<Vec<f64>, _>>()?;
+        if values.len() != count {
+            return Err(bad(format!(
+                "'{key}' is \"{text}\": expected {count} numbers ({form})"
+            )));
+        }
+        Ok(Some(values))
+    };
+    let mut soft = SoftLimit::default();
+    if let Some(v) = numbers("solref", 2, "timeconst dampratio")? {
+        (soft.timeconst, soft.dampratio) = (v[0], v[1]);
+    }
+    if let Some(v) = numbers("solimp", 5, "dmin dmax width midpoint power")? {
+        (soft.dmin, soft.dmax, soft.width, soft.midpoint, soft.power) =
+            (v[0], v[1], v[2], v[3], v[4]);
+    }
+    if !(soft.timeconst > 0.0 && soft.dampratio > 0.0) {
+        return Err(bad(format!(
+            "solref is {} {}: expected a time constant > 0 and a damping ratio > 0",
+            soft.timeconst, soft.dampratio
+        )));
+    }
+    if !(soft.dmin > 0.0 && soft.dmin <= soft.dmax && soft.dmax < 1.0) {
+        return Err(bad(format!(
+            "solimp dmin {} dmax {}: expected 0 < dmin <= dmax < 1",
+            soft.dmin, soft.dmax
+        )));
+    }
+    if !(soft.width > 0.0 && soft.midpoint > 0.0 && soft.midpoint < 1.0 && soft.power >= 1.0) {
+        return Err(bad(format!(
+            "solimp width {} midpoint {} power {}: expected width > 0, 0 < midpoint < 1, power >= 1",
+            soft.width, soft.midpoint, soft.power
+        )));
+    }
+    Ok(soft)
 }
 
 /// One pass over the XML: well-formedness, non-finite numbers, joint types, and the elements
@@ -412,6 +536,18 @@ fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
                             });
                         }
                         extras.armature.insert(j, v);
+                    }
+                    "sacsim:soft_limit" => {
+                        let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: "<sacsim:soft_limit> belongs directly inside a <joint>"
+                                    .into(),
+                            });
+                        };
+                        let soft = parse_soft_limit(e, path, &context)?;
+                        extras.soft_limit.insert(j, soft);
                     }
                     "transmission" if depth == 1 => {
                         transmission_joints.clear();
@@ -714,6 +850,7 @@ fn build(
             damping,
             armature: extras.armature.get(&j.name).copied().unwrap_or(0.0),
             gear,
+            soft_limit: extras.soft_limit.get(&j.name).copied(),
             dof: this_dof,
         });
     }
@@ -722,6 +859,17 @@ fn build(
             return Err(invalid(
                 format!("transmission or extension for joint \"{name}\""),
                 "no joint of that name".into(),
+            ));
+        }
+    }
+    for name in extras.soft_limit.keys() {
+        let limited = joints
+            .iter()
+            .any(|j| &j.name == name && (j.lower.is_finite() || j.upper.is_finite()));
+        if !limited {
+            return Err(invalid(
+                format!("joint \"{name}\" <sacsim:soft_limit>"),
+                "the joint has no position limit to soften (add a <limit lower upper>)".into(),
             ));
         }
     }

@@ -12,7 +12,9 @@
 //! Physical parameters come from the URDF only:
 //! - damping: the standard `<dynamics damping>` (0 when absent; rapier's own default of 0.1 per
 //!   DoF is overridden);
-//! - limits: the standard `<limit lower upper>`;
+//! - limits: the standard `<limit lower upper>`, hard (rapier's multibody limit); the extension
+//!   element `<sacsim:soft_limit solref=".." solimp=".."/>` inside the `<joint>` makes it a
+//!   MuJoCo-style soft limit with MuJoCo's own parameters ([`SoftLimit`]);
 //! - gear: a `<transmission>`'s `<mechanicalReduction>` (1 when absent): joint effort =
 //!   `gear * control`;
 //! - armature (reflected rotor inertia, added to the joint-space mass matrix): the extension
@@ -33,7 +35,7 @@ mod error;
 mod simulation;
 
 pub use description::{
-    Geometry, JointInfo, JointKind, LinkInfo, RobotDescription, Transform, Visual,
+    Geometry, JointInfo, JointKind, LinkInfo, RobotDescription, SoftLimit, Transform, Visual,
 };
 pub use error::{SimError, UrdfError};
 pub use simulation::{SimParameters, Simulation};

@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use crate::SoftLimit;
+
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
@@ -42,6 +44,85 @@ struct DofSlot {
     prismatic: bool,
     child: RigidBodyHandle,
     parent: RigidBodyHandle,
+    /// `[lower, upper]` position limits (infinite when unlimited).
+    limits: [f64; 2],
+    /// The joint's own viscous damping.
+    damping: Real,
+    /// A MuJoCo-style soft limit, with the joint's effective inertia `1 / (M^-1)_jj`.
+    soft: Option<(SoftLimit, f64)>,
+}
+
+/// What a soft limit does during one segment of a step: the one-sided spring's stiffness and
+/// rest position, the joint damping, and the factor on the joint's effort.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SoftLimitStep {
+    stiffness: f64,
+    rest: f64,
+    damping: f64,
+    effort_scale: f64,
+}
+
+/// The soft limit's contribution at joint position `q`, velocity `v` and effort `effort`
+/// ([`SoftLimit`]), or `None` when it exerts no force. In violation coordinates (`x >= 0` the
+/// depth past the limit, `u` its rate), MuJoCo's limit force is `F = d I (a0 + b u + k x)` with
+/// `a0 = (effort - c v) / I` the unconstrained acceleration into the limit; a limit only pushes,
+/// so it is off while that is not positive. While on, `a1 = (1 - d) a0 + d (-b u - k x)`: with
+/// effective inertia `I` and the joint's damping `c`, an implicit spring of stiffness `d k I`
+/// toward the limit, damping `(1 - d) c + d b I`, and the effort scaled by `1 - d`.
+fn soft_limit_step(
+    soft: &SoftLimit,
+    inertia: f64,
+    c: f64,
+    limits: [f64; 2],
+    q: f64,
+    v: f64,
+    effort: f64,
+) -> Option<SoftLimitStep> {
+    let (x, rest, side) = if q > limits[1] {
+        (q - limits[1], limits[1], 1.0)
+    } else if q < limits[0] {
+        (limits[0] - q, limits[0], -1.0)
+    } else {
+        return None;
+    };
+    let (d, k, b) = soft.coefficients(x);
+    let u = side * v;
+    let a0 = side * (effort - c * v) / inertia;
+    if a0 + b * u + k * x <= 0.0 {
+        return None;
+    }
+    Some(SoftLimitStep {
+        stiffness: d * k * inertia,
+        rest,
+        damping: (1.0 - d) * c + d * b * inertia,
+        effort_scale: 1.0 - d,
+    })
+}
+
+/// When a soft limit's force `F = d I (a0 + b u + k x)` of a joint past `rest` changes sign,
+/// extrapolating `x` and `u` from the current acceleration (with the limit on if `F > 0`, off
+/// otherwise): `F(t) = F(0) + (b a + k u) t`.
+fn force_sign_change(
+    soft: &SoftLimit,
+    inertia: f64,
+    c: f64,
+    rest: f64,
+    q: f64,
+    v: f64,
+    effort: f64,
+) -> Option<f64> {
+    let side = if q > rest { 1.0 } else { -1.0 };
+    let (x, u) = ((q - rest) * side, v * side);
+    let (d, k, b) = soft.coefficients(x);
+    let a0 = side * (effort - c * v) / inertia;
+    let f0 = a0 + b * u + k * x;
+    let a = if f0 > 0.0 {
+        (1.0 - d) * a0 + d * (-b * u - k * x)
+    } else {
+        a0
+    };
+    let t = -f0 / (b * a + k * u);
+    (t.is_finite() && t > 0.0).then_some(t)
 }
 
 /// A robot from a URDF file, simulated as one rapier multibody with a fixed base.
@@ -65,7 +146,12 @@ pub struct Simulation {
     link_bodies: Vec<RigidBodyHandle>,
     displacement: Vec<Real>,
     time: f64,
+    /// Per joint, this segment's factor on its effort (below 1 while a soft limit is on).
+    effort_scale: Vec<Real>,
 }
+
+/// At most this many segments per step (each crossing of a soft limit starts one).
+const MAX_SEGMENTS: usize = 4;
 
 impl std::fmt::Debug for Simulation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -173,6 +259,9 @@ impl Simulation {
                     prismatic: joint.kind == JointKind::Prismatic,
                     child: h.link2,
                     parent: h.link1,
+                    limits: [joint.lower, joint.upper],
+                    damping: joint.damping as Real,
+                    soft: joint.soft_limit.map(|s| (s, 0.0)),
                 });
             }
             let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
@@ -183,8 +272,35 @@ impl Simulation {
             mb.armature_mut().fill(0.0);
             mb.frictions_mut().fill(0.0);
             for (slot, joint) in slots.iter().zip(description.movable_joints()) {
-                mb.damping_mut()[slot.assembly] = joint.damping as Real;
                 mb.armature_mut()[slot.assembly] = joint.armature as Real;
+            }
+            if slots.iter().any(|s| s.soft.is_some()) {
+                // A soft limit replaces rapier's hard one, and needs the joint's effective
+                // inertia 1 / (M^-1)_jj: read from the factored mass matrix of one step taken
+                // without damping, at the file's zero configuration.
+                for s in slots.iter().filter(|s| s.soft.is_some()) {
+                    let axes = if s.prismatic {
+                        JointAxesMask::LIN_X
+                    } else {
+                        JointAxesMask::ANG_X
+                    };
+                    let link = mb.link_mut(s.link).expect("link of this multibody");
+                    link.joint.data.limit_axes.remove(axes);
+                }
+                world.step();
+                let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
+                for s in slots.iter_mut() {
+                    if let Some((_, inertia)) = &mut s.soft {
+                        let mut e = nalgebra::DVector::<Real>::zeros(ndofs);
+                        e[s.assembly] = 1.0;
+                        mb.inv_augmented_mass().solve_mut(&mut e);
+                        *inertia = 1.0 / e[s.assembly] as f64;
+                    }
+                }
+            }
+            let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
+            for (slot, joint) in slots.iter().zip(description.movable_joints()) {
+                mb.damping_mut()[slot.assembly] = joint.damping as Real;
             }
         }
         let dof = slots.len();
@@ -196,6 +312,7 @@ impl Simulation {
             slots,
             link_bodies,
             displacement: vec![0.0; dof],
+            effort_scale: vec![1.0; dof],
             time: 0.0,
         };
         let zeros = vec![0.0; dof];
@@ -324,44 +441,155 @@ impl Simulation {
     /// on joint i is `gear_i * controls[i]` during this step only.
     pub fn step(&mut self, controls: &[f64]) -> Result<(), SimError> {
         self.check("controls", controls)?;
+        if self.slots.iter().any(|s| s.soft.is_some()) {
+            self.step_with_soft_limits(controls);
+        } else {
+            self.apply_efforts(controls);
+            self.world.step();
+        }
+        self.time += self.params.dt;
+        Ok(())
+    }
+
+    /// One step in segments: a segment ends where a soft-limited joint is predicted (from its
+    /// velocity) to enter or leave its limit, so each limit's spring is switched on and off
+    /// where the joint crosses, not only at step boundaries. Segments keep substeps no longer
+    /// than the step's; a step that crosses nothing is one segment, as without soft limits.
+    fn step_with_soft_limits(&mut self, controls: &[f64]) {
+        let (dt, substeps) = (self.params.dt, self.params.substeps.max(1));
+        let h = dt / substeps as f64;
+        let mut left = dt;
+        for segment in 0..MAX_SEGMENTS {
+            let cross = self.update_soft_limits(controls, left);
+            self.apply_efforts(controls);
+            let seg = match cross {
+                // Just past the crossing, so the next segment sees the joint on the far side.
+                Some(t) if segment + 1 < MAX_SEGMENTS && t + 1e-9 < left - 0.25 * h => {
+                    (t + 1e-9).max(0.25 * h)
+                }
+                _ => left,
+            };
+            let n = ((seg / h).ceil() as usize).max(1);
+            self.world.integration_parameters.dt = seg as Real;
+            self.world.integration_parameters.num_solver_iterations = n;
+            self.world.step();
+            left -= seg;
+            if left <= 1e-12 {
+                break;
+            }
+        }
+        self.world.integration_parameters.dt = dt as Real;
+        self.world.integration_parameters.num_solver_iterations = substeps;
+    }
+
+    /// Sets every soft limit's spring, damping and effort scale for its joint's current
+    /// position and returns the earliest time within `horizon` at which a soft-limited joint,
+    /// moving at its current velocity, would enter or leave its limit.
+    fn update_soft_limits(&mut self, controls: &[f64], horizon: f64) -> Option<f64> {
+        let h = self.multibody?;
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        let mut earliest: Option<f64> = None;
+        for (i, s) in self.slots.iter().enumerate() {
+            self.effort_scale[i] = 1.0;
+            let Some((soft, inertia)) = &s.soft else {
+                continue;
+            };
+            let q = mb
+                .link(s.link)
+                .map_or(0.0, |l| l.joint.coords()[s.coord] as f64);
+            let v = mb.generalized_velocity()[s.assembly] as f64;
+            let effort = s.gear as f64 * controls[i];
+            let step = soft_limit_step(soft, *inertia, s.damping as f64, s.limits, q, v, effort);
+            // When would the joint cross a limit at this velocity?
+            let cross = |limit: f64| {
+                let t = (limit - q) / v;
+                (t.is_finite() && t > 0.0 && t < horizon).then_some(t)
+            };
+            let inside = q >= s.limits[0] && q <= s.limits[1];
+            let t = if inside {
+                // Entering either limit.
+                [s.limits[0], s.limits[1]]
+                    .into_iter()
+                    .filter_map(cross)
+                    .reduce(f64::min)
+            } else {
+                // Leaving the limit it is past, or the limit force changing sign.
+                let rest = if q > s.limits[1] {
+                    s.limits[1]
+                } else {
+                    s.limits[0]
+                };
+                let leave = cross(rest);
+                let flip = force_sign_change(soft, *inertia, s.damping as f64, rest, q, v, effort)
+                    .filter(|t| *t < horizon);
+                match (leave, flip) {
+                    (Some(a), Some(b)) => Some(a.min(b)),
+                    (a, b) => a.or(b),
+                }
+            };
+            if let Some(t) = t {
+                earliest = Some(earliest.map_or(t, |e: f64| e.min(t)));
+            }
+            let link = mb.link_mut(s.link).expect("link of this multibody");
+            match step {
+                Some(st) => {
+                    link.joint
+                        .set_spring(s.coord, st.stiffness as Real, st.rest as Real);
+                    mb.damping_mut()[s.assembly] = st.damping as Real;
+                    self.effort_scale[i] = st.effort_scale as Real;
+                }
+                None => {
+                    link.joint.set_spring(s.coord, 0.0, 0.0);
+                    mb.damping_mut()[s.assembly] = s.damping;
+                }
+            }
+        }
+        earliest
+    }
+
+    /// Replaces the user forces with this step's joint efforts (`gear * control`, scaled down
+    /// while a soft limit is on).
+    fn apply_efforts(&mut self, controls: &[f64]) {
         for &h in &self.link_bodies {
             if let Some(rb) = self.world.bodies.get_mut(h) {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
             }
         }
-        if let Some(h) = self.multibody {
-            let (mb, _) = self
-                .world
-                .multibody_joints
-                .get(h)
-                .expect("multibody exists");
-            for (s, &u) in self.slots.iter().zip(controls) {
-                if u == 0.0 {
-                    continue;
-                }
-                let effort = s.gear * u as Real;
-                let Some(link) = mb.link(s.link) else {
-                    continue;
-                };
-                // The joint frame in world: the parent side of the joint, as placed by the solver.
-                let parent_pose = self.world.bodies[s.parent].position();
-                let frame = parent_pose * link.joint.data.local_frame1;
-                let axis = frame.rotation * Vector::X;
-                if s.prismatic {
-                    // Equal and opposite forces at the same point: no moment on upstream joints.
-                    let point = frame.translation;
-                    self.world.bodies[s.child].add_force_at_point(axis * effort, point, false);
-                    self.world.bodies[s.parent].add_force_at_point(-axis * effort, point, false);
-                } else {
-                    self.world.bodies[s.child].add_torque(axis * effort, false);
-                    self.world.bodies[s.parent].add_torque(-axis * effort, false);
-                }
+        let Some(h) = self.multibody else {
+            return;
+        };
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get(h)
+            .expect("multibody exists");
+        for (i, (s, &u)) in self.slots.iter().zip(controls).enumerate() {
+            if u == 0.0 {
+                continue;
+            }
+            let effort = s.gear * u as Real * self.effort_scale[i];
+            let Some(link) = mb.link(s.link) else {
+                continue;
+            };
+            // The joint frame in world: the parent side of the joint, as placed by the solver.
+            let parent_pose = self.world.bodies[s.parent].position();
+            let frame = parent_pose * link.joint.data.local_frame1;
+            let axis = frame.rotation * Vector::X;
+            if s.prismatic {
+                // Equal and opposite forces at the same point: no moment on upstream joints.
+                let point = frame.translation;
+                self.world.bodies[s.child].add_force_at_point(axis * effort, point, false);
+                self.world.bodies[s.parent].add_force_at_point(-axis * effort, point, false);
+            } else {
+                self.world.bodies[s.child].add_torque(axis * effort, false);
+                self.world.bodies[s.parent].add_torque(-axis * effort, false);
             }
         }
-        self.world.step();
-        self.time += self.params.dt;
-        Ok(())
     }
 
     /// World pose of link `index` (file order).

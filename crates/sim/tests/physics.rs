@@ -159,16 +159,32 @@ fn identical_runs_are_bitwise_equal() {
     assert_eq!(run(), run());
 }
 
-/// The elbow of the Reacher arm stops at its URDF limit of 3 rad under full torque.
+/// The elbow of the Reacher arm stops at its soft URDF limit of 3 rad under full torque: it
+/// swings in at about 35 rad/s, passes the limit by a bounded amount, and settles where the
+/// soft limit's model puts it, `(1 - d) torque / (d k I)` past the limit.
 #[test]
 fn joint_limit_holds() {
     let mut sim = Simulation::from_file(asset("reacher.urdf"), SimParameters::default()).unwrap();
+    let soft = sim.description().joints[1]
+        .soft_limit
+        .expect("the elbow's limit is soft");
     let mut max_q: f64 = 0.0;
-    for _ in 0..200 {
+    for _ in 0..400 {
         sim.step(&[0.0, 1.0]).unwrap();
         max_q = max_q.max(sim.q()[1]);
     }
-    assert!(max_q > 2.9 && max_q < 3.02, "elbow reached {max_q}");
+    assert!(max_q > 3.05 && max_q < 3.3, "elbow reached {max_q}");
+    // Past `width` the impedance is dmax; the elbow's effective inertia is its armature and
+    // the distal links' inertia about the elbow.
+    let (d, k, _) = soft.coefficients(1.0);
+    let inertia =
+        1.0 + 3.917566e-5 + 0.0356047167 * 0.05 * 0.05 + 1.675516e-7 + 0.0041887902 * 0.11 * 0.11;
+    let want = (1.0 - d) * 200.0 / (d * k * inertia);
+    let got = sim.q()[1] - 3.0;
+    assert!(
+        (got - want).abs() < 0.03 * want,
+        "settled {got} past the limit, model {want}"
+    );
 }
 
 /// Forward kinematics of the Reacher fingertip: 0.1 m link then 0.11 m to the tip, at z = 0.01.
@@ -236,4 +252,129 @@ fn mixed_joint_types_load_and_move_under_gravity() {
     // The tool frame (a fixed child of the slider) has a pose.
     let tool = sim.link_pose_by_name("tool").unwrap();
     assert!(tool.translation[2] < 0.24, "{tool:?}");
+}
+
+/// A one-joint arm: a hinge about z (gravity along -z does no work) with armature 1 and a small
+/// link, limited to [-1, 1] rad, with the given extension element inside the joint.
+fn one_joint(extension: &str) -> Simulation {
+    let urdf = format!(
+        r#"<robot name="one" xmlns:sacsim="urn:sacsim">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="0.05 0 0"/><mass value="0.01"/>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+  </link>
+  <joint name="hinge" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="100" velocity="100"/>
+    <sacsim:armature value="1.0"/>
+    {extension}
+  </joint>
+</robot>"#
+    );
+    let description =
+        RobotDescription::from_str_with_base(&urdf, "one.urdf", std::path::Path::new("."))
+            .expect("loads");
+    let params = SimParameters {
+        dt: 0.01,
+        substeps: 8,
+        gravity: [0.0, 0.0, -9.81],
+    };
+    Simulation::new(description, params).expect("builds")
+}
+
+/// The joint's effective inertia: armature plus the link's inertia about the hinge.
+const INERTIA: f64 = 1.0 + 1e-5 + 0.01 * 0.05 * 0.05;
+
+/// Constant impedance d = 0.5 and time constant 0.05 s: the reference dynamics are a critically
+/// damped spring with `d k = 2 d / (dmax^2 tc^2) = 400` and `d b = 2 d / (dmax tc) = 40`.
+const SOFT: &str = r#"<sacsim:soft_limit solref="0.05 1" solimp="0.5 0.5 0.001 0.5 2"/>"#;
+
+/// A steady torque pressing a soft limit settles where MuJoCo's model puts it: the limit
+/// absorbs the fraction d of the torque and its spring balances the rest,
+/// `r = (1 - d) torque / (d k I)`.
+#[test]
+fn steady_push_on_a_soft_limit_settles_at_the_predicted_violation() {
+    for (torque, side) in [(10.0, 1.0), (-6.0, -1.0)] {
+        let mut sim = one_joint(SOFT);
+        sim.set_state(&[side], &[0.0]).unwrap();
+        for _ in 0..300 {
+            sim.step(&[torque]).unwrap();
+        }
+        let want = (1.0 - 0.5) * torque.abs() / (400.0 * INERTIA);
+        let got = (sim.q()[0] - side) * side;
+        eprintln!("torque {torque}: violation {got:.6} rad, model {want:.6} rad");
+        assert!(
+            (got - want).abs() <= 0.01 * want,
+            "torque {torque}: violation {got} vs model {want}"
+        );
+        assert!(sim.qd()[0].abs() < 1e-4, "settled: {}", sim.qd()[0]);
+    }
+}
+
+/// Released from rest at a violation `r0`, the soft limit pushes the joint back as the
+/// critically damped reference dynamics, `r0 (1 + w t) exp(-w t)` with `w = 1 / timeconst`,
+/// until its force `d I (b u + k x)` reaches zero (a limit only pushes): with `b = 80` and
+/// `k = 800` that is at `t = 0.05 s`. From there the joint coasts out at the velocity it had,
+/// `-r0 w^2 t exp(-w t)`, leaving the limit at `t = 0.15 s`.
+#[test]
+fn released_soft_limit_decays_with_its_time_constant() {
+    let mut sim = one_joint(SOFT);
+    let r0 = 0.05;
+    sim.set_state(&[1.0 + r0], &[0.0]).unwrap();
+    let w: f64 = 20.0;
+    let t_off = 0.05;
+    let x_off = r0 * (1.0 + w * t_off) * (-w * t_off).exp();
+    let u_off = -r0 * w * w * t_off * (-w * t_off).exp();
+    let model = |t: f64| {
+        if t <= t_off {
+            r0 * (1.0 + w * t) * (-w * t).exp()
+        } else {
+            x_off + u_off * (t - t_off)
+        }
+    };
+    let mut worst: f64 = 0.0;
+    for k in 1..=14 {
+        sim.step(&[0.0]).unwrap();
+        let t = 0.01 * k as f64;
+        worst = worst.max((sim.q()[0] - 1.0 - model(t)).abs());
+    }
+    eprintln!("soft limit release: worst deviation from the model {worst:.2e} rad of {r0}");
+    assert!(worst <= 0.03 * r0, "worst deviation {worst}");
+    // Past the limit only until about 0.15 s, then coasting on at the release velocity.
+    for _ in 0..3 {
+        sim.step(&[0.0]).unwrap();
+    }
+    assert!(sim.q()[0] < 1.0, "back inside by 0.17 s: {}", sim.q()[0]);
+    let v = sim.qd()[0];
+    assert!(
+        (v - u_off).abs() < 0.05 * u_off.abs(),
+        "coasting at {v}, model {u_off}"
+    );
+}
+
+/// Without the extension the limit stays hard: a steady push and a 20 rad/s impact pass it by
+/// no more than rapier's tolerance.
+#[test]
+fn a_hard_limit_is_not_softened() {
+    let mut sim = one_joint("");
+    sim.set_state(&[1.0], &[0.0]).unwrap();
+    for _ in 0..100 {
+        sim.step(&[10.0]).unwrap();
+    }
+    assert!(sim.q()[0] - 1.0 < 1e-3, "pushed to {}", sim.q()[0]);
+    sim.set_state(&[0.5], &[20.0]).unwrap();
+    let mut worst: f64 = 0.0;
+    for _ in 0..50 {
+        sim.step(&[0.0]).unwrap();
+        worst = worst.max(sim.q()[0] - 1.0);
+    }
+    assert!(worst < 1e-3, "impact passed the limit by {worst}");
+    // The soft limit under the same push does give way.
+    let mut soft = one_joint(SOFT);
+    soft.set_state(&[1.0], &[0.0]).unwrap();
+    for _ in 0..100 {
+        soft.step(&[10.0]).unwrap();
+    }
+    assert!(soft.q()[0] - 1.0 > 5e-3);
 }

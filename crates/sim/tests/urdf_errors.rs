@@ -151,3 +151,75 @@ fn meshes_are_kept_for_rendering_and_warned_about_for_collision() {
     );
     assert_eq!(d.dof(), 1);
 }
+
+/// Bad `<sacsim:soft_limit>` elements are refused with the file, the element and what was
+/// expected; a good one is read with MuJoCo's defaults for what it leaves out.
+#[test]
+fn bad_soft_limits_are_refused_with_their_element() {
+    let robot = |joint_type: &str, limit: &str, soft: &str| {
+        format!(
+            r#"<robot name="r" xmlns:sacsim="urn:sacsim"><link name="a"/><link name="b"/>
+<joint name="j" type="{joint_type}"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>{limit}{soft}</joint></robot>"#
+        )
+    };
+    let limit = r#"<limit lower="-1" upper="1" effort="1" velocity="1"/>"#;
+    let cases = [
+        (
+            robot("revolute", limit, r#"<sacsim:soft_limit solref="0.02"/>"#),
+            "expected 2 numbers (timeconst dampratio)",
+        ),
+        (
+            robot("revolute", limit, r#"<sacsim:soft_limit solref="-0.02 1"/>"#),
+            "expected a time constant > 0",
+        ),
+        (
+            robot("revolute", limit, r#"<sacsim:soft_limit solref="0.02 x"/>"#),
+            "expected a number",
+        ),
+        (
+            robot("revolute", limit, r#"<sacsim:soft_limit solimp="0.9 1.2 0.001 0.5 2"/>"#),
+            "0 < dmin <= dmax < 1",
+        ),
+        (
+            robot("revolute", limit, r#"<sacsim:soft_limit solimp="0.9 0.95 0 0.5 2"/>"#),
+            "width > 0",
+        ),
+        (
+            robot("continuous", "", r#"<sacsim:soft_limit/>"#),
+            "no position limit",
+        ),
+        (
+            r#"<robot name="r" xmlns:sacsim="urn:sacsim"><link name="a"><sacsim:soft_limit/></link></robot>"#.to_string(),
+            "belongs directly inside a <joint>",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = sacsim_sim::RobotDescription::from_str_with_base(
+            &text,
+            "soft.urdf",
+            std::path::Path::new("."),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("soft.urdf") && e.contains(want), "{want}: {e}");
+    }
+    let ok = robot(
+        "revolute",
+        limit,
+        r#"<sacsim:soft_limit solref="0.03 0.9"/>"#,
+    );
+    let d =
+        sacsim_sim::RobotDescription::from_str_with_base(&ok, "ok.urdf", std::path::Path::new("."))
+            .unwrap();
+    let s = d.joints[0].soft_limit.unwrap();
+    assert_eq!((s.timeconst, s.dampratio), (0.03, 0.9));
+    assert_eq!(
+        (s.dmin, s.dmax, s.width, s.midpoint, s.power),
+        (0.9, 0.95, 0.001, 0.5, 2.0)
+    );
+    // MuJoCo's impedance: dmin at zero violation, dmax from `width` on, the sigmoid between.
+    assert_eq!(s.impedance(0.0), 0.9);
+    assert_eq!(s.impedance(0.002), 0.95);
+    assert!((s.impedance(0.0005) - 0.925).abs() < 1e-12);
+    assert!((s.impedance(0.00025) - (0.9 + 0.05 * 0.125)).abs() < 1e-12);
+}
