@@ -35,6 +35,9 @@ struct Lanes {
 // SAFETY: every task touches only the lanes of its own disjoint range of copies.
 unsafe impl Sync for Lanes {}
 
+/// A batch whose steps take less than this (ns, on one thread) is stepped on the calling thread.
+const PARALLEL_MIN_NS: f64 = 8_000.0;
+
 /// `num_envs` copies of an environment stepped together, in parallel on a [`WorkerPool`], with
 /// contiguous batched buffers and same-step auto-reset.
 ///
@@ -58,6 +61,10 @@ pub struct VecEnv {
     returns: Vec<f64>,
     lengths: Vec<usize>,
     ended: Vec<Option<(f64, usize)>>,
+    /// Running estimate of one copy's step on one thread (ns), from timing the steps: a batch
+    /// worth less than [`PARALLEL_MIN_NS`] runs on the calling thread, since handing it to the
+    /// pool would cost more than it saves. Which thread steps a copy never changes its result.
+    ns_per_copy: f64,
 }
 
 impl std::fmt::Debug for VecEnv {
@@ -107,6 +114,7 @@ impl VecEnv {
             returns: vec![0.0; n],
             lengths: vec![0; n],
             ended: vec![None; n],
+            ns_per_copy: 0.0,
             envs,
             obs_dim,
             act_dim,
@@ -185,7 +193,13 @@ impl VecEnv {
             ended: self.ended.as_mut_ptr(),
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
-        let chunks = self.pool.threads().min(n);
+        let worth_splitting = n as f64 * self.ns_per_copy >= PARALLEL_MIN_NS;
+        let chunks = if worth_splitting {
+            self.pool.threads().min(n)
+        } else {
+            1
+        };
+        let started = std::time::Instant::now();
         let run = |c: usize| {
             let (start, end) = (c * n / chunks, (c + 1) * n / chunks);
             for i in start..end {
@@ -194,6 +208,13 @@ impl VecEnv {
             }
         };
         self.pool.run(chunks, &run);
+        // Per copy on one thread: the elapsed time times the tasks that ran side by side.
+        let ns = started.elapsed().as_nanos() as f64 * chunks as f64 / n.max(1) as f64;
+        self.ns_per_copy = if self.ns_per_copy == 0.0 {
+            ns
+        } else {
+            0.9 * self.ns_per_copy + 0.1 * ns
+        };
         Ok(())
     }
 

@@ -62,19 +62,17 @@ impl Adam {
         let bc2 = 1.0 - (c.beta2 as f64).powi(self.t as i32);
         let step_size = (c.lr as f64 / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
-        let mut non_finite = false;
-        for ((p, g), (m, v)) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(self.m.iter_mut().zip(self.v.iter_mut()))
-        {
-            *m = c.beta1 * *m + (1.0 - c.beta1) * g;
-            *v = c.beta2 * *v + (1.0 - c.beta2) * g * g;
-            let denom = v.sqrt() / bc2_sqrt + c.eps;
-            *p -= step_size * *m / denom;
-            // Exponent all ones: infinite or NaN.
-            non_finite |= p.to_bits() & 0x7f80_0000 == 0x7f80_0000;
-        }
+        let non_finite = crate::simd::adam(
+            params,
+            grads,
+            &mut self.m,
+            &mut self.v,
+            c.beta1,
+            c.beta2,
+            c.eps,
+            step_size,
+            bc2_sqrt,
+        );
         !non_finite
     }
 }

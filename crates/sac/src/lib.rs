@@ -27,6 +27,7 @@ pub mod losses;
 mod mlp;
 pub mod policy;
 mod replay;
+mod simd;
 mod trainer;
 
 pub use adam::{Adam, AdamConfig};

@@ -2,6 +2,7 @@
 
 use crate::SimRng;
 use crate::gemm::{Mat, matmul};
+use crate::simd;
 
 /// Shape and place of one linear layer inside an [`Mlp`]'s flat parameter vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -158,9 +159,7 @@ impl Mlp {
                 &before[i - 1][..batch * l.inputs]
             };
             let bias = &self.params[l.bias..l.bias + l.outputs];
-            for row in out.chunks_exact_mut(l.outputs) {
-                row.copy_from_slice(bias);
-            }
+            simd::fill_rows(out, bias);
             let w = &self.params[l.weight..l.weight + l.inputs * l.outputs];
             matmul(
                 out,
@@ -169,9 +168,7 @@ impl Mlp {
                 true,
             );
             if i != last {
-                for v in out.iter_mut() {
-                    *v = v.max(0.0);
-                }
+                simd::relu(out);
             }
         }
         &ws.acts[last][..batch * self.outputs()]
@@ -217,13 +214,7 @@ impl Mlp {
                     Mat::rows(input, batch, l.inputs),
                     false,
                 );
-                let gb = &mut g[l.bias..l.bias + l.outputs];
-                gb.fill(0.0);
-                for row in delta.chunks_exact(l.outputs) {
-                    for (b, d) in gb.iter_mut().zip(row) {
-                        *b += d;
-                    }
-                }
+                simd::bias_grad(&mut g[l.bias..l.bias + l.outputs], delta);
             }
             if i == 0 && !need_dx {
                 break;
@@ -243,23 +234,17 @@ impl Mlp {
             );
             if i > 0 {
                 // Through the ReLU of the layer below: zero where its output was clamped.
-                for (d, a) in target[..batch * l.inputs]
-                    .iter_mut()
-                    .zip(&ws.acts[i - 1][..batch * l.inputs])
-                {
-                    if *a <= 0.0 {
-                        *d = 0.0;
-                    }
-                }
+                simd::relu_mask(
+                    &mut target[..batch * l.inputs],
+                    &ws.acts[i - 1][..batch * l.inputs],
+                );
             }
         }
     }
 
     /// Polyak averaging toward `source`: `self = tau * source + (1 - tau) * self`.
     pub fn polyak_from(&mut self, source: &Mlp, tau: f32) {
-        for (t, s) in self.params.iter_mut().zip(&source.params) {
-            *t = tau * s + (1.0 - tau) * *t;
-        }
+        simd::polyak(&mut self.params, &source.params, tau);
     }
 
     /// Whether every parameter is finite.
