@@ -136,59 +136,103 @@ fn bench_envs(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Multiply-adds of one forward pass of an MLP of `sizes` on `batch` rows.
+fn forward_macs(sizes: &[usize], batch: usize) -> f64 {
+    sizes.windows(2).map(|w| (w[0] * w[1]) as f64).sum::<f64>() * batch as f64
+}
+
+/// FLOPs of one twin-Q SAC update, counted from the shapes: the actor's forward on `s'` and
+/// `s`, its weight gradient and its input-side backward (all layers but the first); per critic,
+/// the target forward, the forward, weight gradient and backward of the regression (no input
+/// gradient of the first layer), the forward on the policy's actions and the input gradient of
+/// the actor loss through every layer.
+fn sac_update_flops(od: usize, ad: usize, hidden: &[usize], batch: usize) -> f64 {
+    let sizes = |input: usize, output: usize| -> Vec<usize> {
+        std::iter::once(input)
+            .chain(hidden.iter().copied())
+            .chain(std::iter::once(output))
+            .collect()
+    };
+    let (actor, critic) = (sizes(od, 2 * ad), sizes(od + ad, 1));
+    let (fa, fc) = (forward_macs(&actor, batch), forward_macs(&critic, batch));
+    let first = |s: &[usize]| (s[0] * s[1] * batch) as f64;
+    let actor_macs = 4.0 * fa - first(&actor);
+    let critic_macs = 2.0 * (6.0 * fc - first(&critic));
+    2.0 * (actor_macs + critic_macs)
+}
+
 fn bench_sac(args: &BenchArgs) -> Result<()> {
     let gflops = gemm_gflops(256, args.repeats.max(3));
     if !args.json {
-        println!("single-thread GEMM 256x256x256: {gflops:.1} GFLOP/s");
         println!(
-            "{:<9} {:>8} {:>6} {:>8} {:>14}",
-            "env", "threads", "batch", "hidden", "ms/update"
+            "single-thread GEMM 256x256x256: {gflops:.1} GFLOP/s (the floor below is the update's FLOPs at this rate on every thread)"
+        );
+        println!(
+            "{:<9} {:>8} {:>6} {:>8} {:>11} {:>13} {:>9} {:>9}",
+            "env",
+            "threads",
+            "batch",
+            "hidden",
+            "ms/update",
+            "GFLOP/update",
+            "floor ms",
+            "of floor"
         );
     }
-    for (env, od, ad) in [
-        (EnvKind::Pendulum, 3usize, 1usize),
-        (EnvKind::Reacher, 10, 2),
-    ] {
-        for threads in [1usize, 2] {
-            let mut config = SacConfig::preset(env);
-            config.hidden = vec![256, 256];
-            config.batch_size = 256;
-            let pool = Arc::new(WorkerPool::new(threads));
-            let mut agent = Agent::new(&config, od, ad, pool);
-            let mut batch = Batch::new(256, od, ad);
-            let mut rng = sacsim_envs::rng_from_seed(1);
-            for v in batch
-                .obs
-                .iter_mut()
-                .chain(batch.next_obs.iter_mut())
-                .chain(batch.action.iter_mut())
-                .chain(batch.reward.iter_mut())
-            {
-                *v = sacsim_envs::uniform(&mut rng, -1.0, 1.0) as f32;
-            }
-            for _ in 0..10 {
-                agent.update(&batch);
-            }
-            let ups = rate(args.repeats, 1.0, 0.5, |iters| {
-                for _ in 0..iters {
+    for hidden in [256usize, 128] {
+        for (env, od, ad) in [
+            (EnvKind::Pendulum, 3usize, 1usize),
+            (EnvKind::Reacher, 10, 2),
+        ] {
+            for threads in [1usize, 2] {
+                let mut config = SacConfig::preset(env);
+                config.hidden = vec![hidden, hidden];
+                config.batch_size = 256;
+                let pool = Arc::new(WorkerPool::new(threads));
+                let mut agent = Agent::new(&config, od, ad, pool);
+                let mut batch = Batch::new(256, od, ad);
+                let mut rng = sacsim_envs::rng_from_seed(1);
+                for v in batch
+                    .obs
+                    .iter_mut()
+                    .chain(batch.next_obs.iter_mut())
+                    .chain(batch.action.iter_mut())
+                    .chain(batch.reward.iter_mut())
+                {
+                    *v = sacsim_envs::uniform(&mut rng, -1.0, 1.0) as f32;
+                }
+                for _ in 0..10 {
                     agent.update(&batch);
                 }
-            });
-            let ms = 1e3 / ups;
-            if args.json {
-                println!(
-                    "{}",
-                    json!({"env": env.name(), "threads": threads, "batch": 256, "hidden": [256, 256], "ms_per_update": ms, "gemm_gflops": gflops})
-                );
-            } else {
-                println!(
-                    "{:<9} {:>8} {:>6} {:>8} {:>14.2}",
-                    env.name(),
-                    threads,
-                    256,
-                    "256x256",
-                    ms
-                );
+                let ups = rate(args.repeats, 1.0, 0.5, |iters| {
+                    for _ in 0..iters {
+                        agent.update(&batch);
+                    }
+                });
+                let ms = 1e3 / ups;
+                let flops = sac_update_flops(od, ad, &config.hidden, 256);
+                let floor_ms = flops / (threads as f64 * gflops * 1e9) * 1e3;
+                let label = format!("{hidden}x{hidden}");
+                if args.json {
+                    println!(
+                        "{}",
+                        json!({"env": env.name(), "threads": threads, "batch": 256, "hidden": [hidden, hidden],
+                            "ms_per_update": ms, "gflop_per_update": flops / 1e9, "floor_ms": floor_ms,
+                            "fraction_of_floor": floor_ms / ms, "gemm_gflops": gflops})
+                    );
+                } else {
+                    println!(
+                        "{:<9} {:>8} {:>6} {:>8} {:>11.2} {:>13.3} {:>9.2} {:>8.0}%",
+                        env.name(),
+                        threads,
+                        256,
+                        label,
+                        ms,
+                        flops / 1e9,
+                        floor_ms,
+                        100.0 * floor_ms / ms
+                    );
+                }
             }
         }
     }

@@ -205,7 +205,7 @@ fn bench_commands_print_json_lines() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(rows.len(), 4);
+    assert_eq!(rows.len(), 8);
     for r in &rows {
         for k in [
             "env",
@@ -213,12 +213,24 @@ fn bench_commands_print_json_lines() {
             "batch",
             "hidden",
             "ms_per_update",
+            "gflop_per_update",
+            "floor_ms",
+            "fraction_of_floor",
             "gemm_gflops",
         ] {
             assert!(r.get(k).is_some(), "{k} missing from {r}");
         }
         assert!(r["ms_per_update"].as_f64().unwrap() > 0.0);
+        let f = r["fraction_of_floor"].as_f64().unwrap();
+        assert!(f > 0.0 && f < 1.5, "{r}");
     }
+    // The FLOP count from the shapes: Reacher dimensions, 256x256, batch 256 is 0.56 GFLOP.
+    let reacher_256 = rows
+        .iter()
+        .find(|r| r["env"] == "reacher" && r["hidden"][0] == 256)
+        .unwrap();
+    let g = reacher_256["gflop_per_update"].as_f64().unwrap();
+    assert!((g - 0.5605).abs() < 0.001, "{g}");
     let out = ok(tmp.path(), &["bench", "envs", "--repeats", "1", "--json"]);
     let rows: Vec<serde_json::Value> = out
         .lines()

@@ -37,6 +37,10 @@ unsafe impl Sync for Lanes {}
 
 /// A batch whose steps take less than this (ns, on one thread) is stepped on the calling thread.
 const PARALLEL_MIN_NS: f64 = 8_000.0;
+/// One step in this many runs on the calling thread alone and is timed, to update the estimate
+/// of a copy's cost without the hand-off in it (timing parallel steps would feed the hand-off
+/// back into the estimate).
+const TIMED_EVERY: u64 = 32;
 
 /// `num_envs` copies of an environment stepped together, in parallel on a [`WorkerPool`], with
 /// contiguous batched buffers and same-step auto-reset.
@@ -65,6 +69,9 @@ pub struct VecEnv {
     /// worth less than [`PARALLEL_MIN_NS`] runs on the calling thread, since handing it to the
     /// pool would cost more than it saves. Which thread steps a copy never changes its result.
     ns_per_copy: f64,
+    /// Steps since construction: one in [`TIMED_EVERY`] is timed (a clock read costs about as
+    /// much as a Pendulum step, so the others are not).
+    steps: u64,
 }
 
 impl std::fmt::Debug for VecEnv {
@@ -115,6 +122,7 @@ impl VecEnv {
             lengths: vec![0; n],
             ended: vec![None; n],
             ns_per_copy: 0.0,
+            steps: 0,
             envs,
             obs_dim,
             act_dim,
@@ -193,13 +201,15 @@ impl VecEnv {
             ended: self.ended.as_mut_ptr(),
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
+        let timed = self.steps.is_multiple_of(TIMED_EVERY);
+        self.steps += 1;
         let worth_splitting = n as f64 * self.ns_per_copy >= PARALLEL_MIN_NS;
-        let chunks = if worth_splitting {
+        let chunks = if worth_splitting && !timed {
             self.pool.threads().min(n)
         } else {
             1
         };
-        let started = std::time::Instant::now();
+        let started = timed.then(std::time::Instant::now);
         let run = |c: usize| {
             let (start, end) = (c * n / chunks, (c + 1) * n / chunks);
             for i in start..end {
@@ -208,13 +218,16 @@ impl VecEnv {
             }
         };
         self.pool.run(chunks, &run);
-        // Per copy on one thread: the elapsed time times the tasks that ran side by side.
-        let ns = started.elapsed().as_nanos() as f64 * chunks as f64 / n.max(1) as f64;
-        self.ns_per_copy = if self.ns_per_copy == 0.0 {
-            ns
-        } else {
-            0.9 * self.ns_per_copy + 0.1 * ns
-        };
+        if let Some(started) = started {
+            // A timed step ran on this thread alone: its time per copy is the copy's cost. A
+            // step that was preempted counts as at most four times the estimate.
+            let ns = started.elapsed().as_nanos() as f64 / n.max(1) as f64;
+            self.ns_per_copy = if self.ns_per_copy == 0.0 {
+                ns
+            } else {
+                0.7 * self.ns_per_copy + 0.3 * ns.min(4.0 * self.ns_per_copy)
+            };
+        }
         Ok(())
     }
 
