@@ -190,17 +190,7 @@ fn bench_sac(args: &BenchArgs) -> Result<()> {
                 config.batch_size = 256;
                 let pool = Arc::new(WorkerPool::new(threads));
                 let mut agent = Agent::new(&config, od, ad, pool);
-                let mut batch = Batch::new(256, od, ad);
-                let mut rng = sacsim_envs::rng_from_seed(1);
-                for v in batch
-                    .obs
-                    .iter_mut()
-                    .chain(batch.next_obs.iter_mut())
-                    .chain(batch.action.iter_mut())
-                    .chain(batch.reward.iter_mut())
-                {
-                    *v = sacsim_envs::uniform(&mut rng, -1.0, 1.0) as f32;
-                }
+                let batch = Batch::uniform_random(256, od, ad, 1);
                 for _ in 0..10 {
                     agent.update(&batch);
                 }

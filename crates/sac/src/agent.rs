@@ -162,6 +162,21 @@ impl std::fmt::Debug for Agent {
     }
 }
 
+/// The actor loss `mean(alpha log pi(a~|s) - min Q(s, a~))` from each critic's `q_pi` and the
+/// policy sample's `log_prob`; writes its gradients into `d_q` and `d_log_prob`.
+fn actor_loss_at_s_pi(
+    critics: &[Mutex<Critic>; 2],
+    log_prob: &[f32],
+    alpha: f32,
+    d_q: &mut [Vec<f32>; 2],
+    d_log_prob: &mut [f32],
+) -> f32 {
+    let c0 = critics[0].lock().expect("lock");
+    let c1 = critics[1].lock().expect("lock");
+    let [d0, d1] = d_q;
+    actor_loss(&c0.q_pi, &c1.q_pi, log_prob, alpha, d0, d1, d_log_prob)
+}
+
 fn concat_rows(a: &[f32], a_dim: usize, b: &[f32], b_dim: usize, out: &mut [f32]) {
     let w = a_dim + b_dim;
     for (i, row) in out.chunks_exact_mut(w).enumerate() {
@@ -418,20 +433,13 @@ impl Agent {
 
         // 3. Actor: mean(alpha log pi(a~|s) - min Q(s, a~)), through both critics to the action.
         if update_actor {
-            {
-                let c0 = self.critics[0].lock().expect("lock");
-                let c1 = self.critics[1].lock().expect("lock");
-                let (d0, d1) = self.d_q.split_at_mut(1);
-                stats.actor_loss = actor_loss(
-                    &c0.q_pi,
-                    &c1.q_pi,
-                    &self.sample_pi.log_prob[..b],
-                    alpha,
-                    &mut d0[0],
-                    &mut d1[0],
-                    &mut self.d_log_prob,
-                );
-            }
+            stats.actor_loss = actor_loss_at_s_pi(
+                &self.critics,
+                &self.sample_pi.log_prob[..b],
+                alpha,
+                &mut self.d_q,
+                &mut self.d_log_prob,
+            );
             if !self.actor_backward(&batch.obs, b) && stats.non_finite.is_none() {
                 stats.non_finite = Some("actor");
             }
@@ -494,23 +502,30 @@ impl Agent {
             let out = c.net.forward(&self.s_pi, b, &mut c.ws);
             c.q_pi.copy_from_slice(out);
         }
-        let loss = {
-            let c0 = self.critics[0].lock().expect("lock");
-            let c1 = self.critics[1].lock().expect("lock");
-            let (d0, d1) = self.d_q.split_at_mut(1);
-            actor_loss(
-                &c0.q_pi,
-                &c1.q_pi,
-                &self.sample_pi.log_prob[..b],
-                alpha,
-                &mut d0[0],
-                &mut d1[0],
-                &mut self.d_log_prob,
-            )
-        };
+        let loss = actor_loss_at_s_pi(
+            &self.critics,
+            &self.sample_pi.log_prob[..b],
+            alpha,
+            &mut self.d_q,
+            &mut self.d_log_prob,
+        );
         self.critic_input_gradients(b);
         self.actor_gradient(obs, b);
         (loss, self.actor_grads.clone())
+    }
+
+    /// FNV-1a of the bits of every parameter of every network, in [`Agent::networks`] order:
+    /// equal digests mean bit-identical weights.
+    pub fn parameter_digest(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for net in self.networks() {
+            for p in &net.params {
+                for b in p.to_bits().to_le_bytes() {
+                    h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+                }
+            }
+        }
+        h
     }
 
     /// Test hook: the actor's parameters, writable.
@@ -655,17 +670,14 @@ impl Agent {
                 alpha,
                 &mut self.v_target,
             );
-            let (d0, d1) = self.d_q.split_at_mut(1);
-            stats.actor_loss = actor_loss(
-                &c0.q_pi,
-                &c1.q_pi,
-                &self.sample_pi.log_prob[..b],
-                alpha,
-                &mut d0[0],
-                &mut d1[0],
-                &mut self.d_log_prob,
-            );
         }
+        stats.actor_loss = actor_loss_at_s_pi(
+            &self.critics,
+            &self.sample_pi.log_prob[..b],
+            alpha,
+            &mut self.d_q,
+            &mut self.d_log_prob,
+        );
         // 2. Critics and value network: actor-pass input gradients first (they need the
         // forward on s_pi), then each regression and Adam step.
         {

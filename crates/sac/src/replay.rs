@@ -36,6 +36,24 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// A minibatch of `size` transitions with observations, next observations, actions and
+    /// rewards drawn uniformly from `[-1, 1]` (in that order, from a generator seeded with
+    /// `seed`) and no termination: a fixed input for benchmarks and tests of the update.
+    pub fn uniform_random(size: usize, obs_dim: usize, act_dim: usize, seed: u64) -> Self {
+        let mut batch = Batch::new(size, obs_dim, act_dim);
+        let mut rng = sacsim_envs::rng_from_seed(seed);
+        for v in batch
+            .obs
+            .iter_mut()
+            .chain(batch.next_obs.iter_mut())
+            .chain(batch.action.iter_mut())
+            .chain(batch.reward.iter_mut())
+        {
+            *v = sacsim_envs::uniform(&mut rng, -1.0, 1.0) as f32;
+        }
+        batch
+    }
+
     /// Buffers for `size` rows.
     pub fn new(size: usize, obs_dim: usize, act_dim: usize) -> Self {
         Batch {

@@ -24,29 +24,11 @@ fn weights_hash(threads: usize) -> u64 {
     config.hidden = vec![256, 256];
     config.batch_size = 256;
     let mut agent = Agent::new(&config, 10, 2, Arc::new(WorkerPool::new(threads)));
-    let mut batch = Batch::new(256, 10, 2);
-    let mut rng = sacsim_envs::rng_from_seed(1);
-    for v in batch
-        .obs
-        .iter_mut()
-        .chain(batch.next_obs.iter_mut())
-        .chain(batch.action.iter_mut())
-        .chain(batch.reward.iter_mut())
-    {
-        *v = sacsim_envs::uniform(&mut rng, -1.0, 1.0) as f32;
-    }
+    let batch = Batch::uniform_random(256, 10, 2, 1);
     for _ in 0..50 {
         agent.update(&batch);
     }
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for net in agent.networks() {
-        for p in &net.params {
-            for b in p.to_bits().to_le_bytes() {
-                h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
-            }
-        }
-    }
-    h
+    agent.parameter_digest()
 }
 
 #[test]
