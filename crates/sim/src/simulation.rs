@@ -469,7 +469,9 @@ impl Simulation {
                 }
                 _ => left,
             };
-            let n = ((seg / h).ceil() as usize).max(1);
+            // Substeps no longer than h; a whole step keeps exactly `substeps` (seg / h can come
+            // out a hair above the integer, e.g. 1/60 s in 7).
+            let n = ((seg / h - 1e-9).ceil() as usize).max(1);
             self.world.integration_parameters.dt = seg as Real;
             self.world.integration_parameters.num_solver_iterations = n;
             self.world.step();

@@ -378,3 +378,29 @@ fn a_hard_limit_is_not_softened() {
     }
     assert!(soft.q()[0] - 1.0 > 5e-3);
 }
+
+/// A soft limit that is never reached leaves the dynamics exactly as without it, for step and
+/// substep counts whose ratio is not exact in floating point (1/60 s in 7 substeps): a step that
+/// crosses no limit is one rapier step with the configured substeps.
+#[test]
+fn an_untouched_soft_limit_changes_nothing() {
+    for (dt, substeps) in [(1.0 / 60.0, 7), (0.02, 27), (0.02, 6)] {
+        let run = |extension: &str| {
+            let mut description = one_joint(extension).description().clone();
+            description.joints[0].lower = -10.0;
+            description.joints[0].upper = 10.0;
+            let params = SimParameters {
+                dt,
+                substeps,
+                gravity: [0.0, 0.0, -9.81],
+            };
+            let mut sim = Simulation::new(description, params).unwrap();
+            sim.set_state(&[0.0], &[0.5]).unwrap();
+            for k in 0..50 {
+                sim.step(&[(k as f64 * 0.3).sin()]).unwrap();
+            }
+            (sim.q()[0].to_bits(), sim.qd()[0].to_bits())
+        };
+        assert_eq!(run(""), run(SOFT), "dt {dt}, {substeps} substeps");
+    }
+}
