@@ -34,6 +34,15 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
             ),
             None => None,
         };
+        let file_variant = match table.get("variant") {
+            Some(v) => Some(
+                v.as_str()
+                    .unwrap_or_default()
+                    .parse::<Variant>()
+                    .with_context(|| format!("--config {}: key 'variant'", path.display()))?,
+            ),
+            None => None,
+        };
         if let (Some(a), Some(f)) = (args.env, file_env)
             && a.kind() != f
         {
@@ -45,7 +54,7 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
                 );
             }
         }
-        file_config = Some((text, path, file_env));
+        file_config = Some((text, path, file_env, file_variant));
     }
     let env = args
         .env
@@ -53,29 +62,16 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
         .or(file_config.as_ref().and_then(|f| f.2))
         .unwrap_or(sacsim_envs::EnvKind::Pendulum);
     // The variant picks the preset: --variant, else a --set variant=..., else the file's.
-    let file_variant = match file_config
-        .as_ref()
-        .and_then(|(text, _, _)| toml::from_str::<toml::Table>(text).ok())
-        .and_then(|t| t.get("variant").cloned())
-    {
-        Some(v) => Some(
-            v.as_str()
-                .unwrap_or_default()
-                .parse::<Variant>()
-                .context("--config: key 'variant'")?,
-        ),
-        None => None,
-    };
     let variant = match args.variant {
         Some(VariantName::Sac) => Some(Variant::Sac),
         Some(VariantName::SacV) => Some(Variant::SacV),
         None => None,
     }
     .or(sacsim_sac::variant_override(args.set.iter().map(String::as_str)).context("--set")?)
-    .or(file_variant)
+    .or(file_config.as_ref().and_then(|f| f.3))
     .unwrap_or(Variant::Sac);
     let mut config = SacConfig::preset_for(env, variant);
-    if let Some((text, path, _)) = &file_config {
+    if let Some((text, path, _, _)) = &file_config {
         config
             .merge_toml(text, &path.display().to_string())
             .with_context(|| format!("--config {}", path.display()))?;

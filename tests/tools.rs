@@ -87,28 +87,33 @@ fn urdf_prints_links_joints_and_simulates() {
     assert!(e.contains("bad.urdf") && e.contains("malformed"), "{e}");
 }
 
-#[test]
-fn rollout_reproduces_the_golden_pendulum_and_tracks_the_reacher() {
-    let tmp = TempDir::new("rollout");
-    let golden = repo().join("crates/envs/tests/data/pendulum_v1.json");
+/// `sacsim rollout --env ENV --cases FILE` on a recorded file of `crates/envs/tests/data`: its
+/// cases and the reference's, the same number of each.
+fn rollout_cases(
+    tmp: &TempDir,
+    env: &str,
+    file: &str,
+) -> (Vec<serde_json::Value>, Vec<serde_json::Value>) {
+    let golden = repo().join("crates/envs/tests/data").join(file);
     let out = ok(
         tmp.path(),
-        &[
-            "rollout",
-            "--env",
-            "pendulum",
-            "--cases",
-            golden.to_str().unwrap(),
-        ],
+        &["rollout", "--env", env, "--cases", golden.to_str().unwrap()],
     );
     let ours: serde_json::Value = serde_json::from_str(&out).unwrap();
     let reference: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&golden).unwrap()).unwrap();
     let (oc, rc) = (
-        ours["cases"].as_array().unwrap(),
-        reference["cases"].as_array().unwrap(),
+        ours["cases"].as_array().unwrap().clone(),
+        reference["cases"].as_array().unwrap().clone(),
     );
-    assert_eq!(oc.len(), rc.len());
+    assert_eq!(oc.len(), rc.len(), "{env}: cases");
+    (oc, rc)
+}
+
+#[test]
+fn rollout_reproduces_the_golden_pendulum_and_tracks_the_reacher() {
+    let tmp = TempDir::new("rollout");
+    let (oc, rc) = rollout_cases(&tmp, "pendulum", "pendulum_v1.json");
     for (o, r) in oc.iter().zip(rc) {
         for (a, b) in o["rewards"]
             .as_array()
@@ -119,25 +124,7 @@ fn rollout_reproduces_the_golden_pendulum_and_tracks_the_reacher() {
             assert!((a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-6);
         }
     }
-    let golden = repo().join("crates/envs/tests/data/reacher_v5_mujoco.json");
-    let out = ok(
-        tmp.path(),
-        &[
-            "rollout",
-            "--env",
-            "reacher",
-            "--cases",
-            golden.to_str().unwrap(),
-        ],
-    );
-    let ours: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let reference: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&golden).unwrap()).unwrap();
-    let (oc, rc) = (
-        ours["cases"].as_array().unwrap(),
-        reference["cases"].as_array().unwrap(),
-    );
-    assert_eq!(oc.len(), rc.len());
+    let (oc, rc) = rollout_cases(&tmp, "reacher", "reacher_v5_mujoco.json");
     let num = |v: &serde_json::Value| v.as_f64().unwrap();
     let vec3 =
         |v: &serde_json::Value| -> Vec<f64> { v.as_array().unwrap().iter().map(num).collect() };

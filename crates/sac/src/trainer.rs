@@ -368,15 +368,14 @@ impl Trainer {
         }
         self.env_steps += n as u64;
         self.acc.env_steps += n as u64;
+        // Zero before learning starts.
         let due = self.updates_due();
-        if self.env_steps >= self.config.learning_starts {
-            while self.agent.updates() < due {
-                self.buffer
-                    .sample_into(&mut self.batch, &mut self.agent.rng);
-                let stats = self.agent.update(&self.batch);
-                self.check_finite(&stats)?;
-                self.acc.add(&stats);
-            }
+        while self.agent.updates() < due {
+            self.buffer
+                .sample_into(&mut self.batch, &mut self.agent.rng);
+            let stats = self.agent.update(&self.batch);
+            self.check_finite(&stats)?;
+            self.acc.add(&stats);
         }
         Ok(())
     }

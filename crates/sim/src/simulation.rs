@@ -148,6 +148,8 @@ pub struct Simulation {
     time: f64,
     /// Per joint, this segment's factor on its effort (below 1 while a soft limit is on).
     effort_scale: Vec<Real>,
+    /// Whether any joint has a soft limit (then steps run in segments).
+    has_soft_limits: bool,
 }
 
 /// At most this many segments per step (each crossing of a soft limit starts one).
@@ -304,6 +306,7 @@ impl Simulation {
             }
         }
         let dof = slots.len();
+        let has_soft_limits = slots.iter().any(|s| s.soft.is_some());
         let mut sim = Simulation {
             description,
             params,
@@ -313,6 +316,7 @@ impl Simulation {
             link_bodies,
             displacement: vec![0.0; dof],
             effort_scale: vec![1.0; dof],
+            has_soft_limits,
             time: 0.0,
         };
         let zeros = vec![0.0; dof];
@@ -441,7 +445,7 @@ impl Simulation {
     /// on joint i is `gear_i * controls[i]` during this step only.
     pub fn step(&mut self, controls: &[f64]) -> Result<(), SimError> {
         self.check("controls", controls)?;
-        if self.slots.iter().any(|s| s.soft.is_some()) {
+        if self.has_soft_limits {
             self.step_with_soft_limits(controls);
         } else {
             self.apply_efforts(controls);
