@@ -5,10 +5,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use sacsim_envs::{EnvKind, EnvOptions, ReacherOptions, VecEnv, WorkerPool, make_env, make_envs};
+use sacsim_envs::{EnvConfig, VecEnv, WorkerPool};
 use sacsim_sac::{
-    Agent, Batch, Callback, EvalResult, SacConfig, Trainer, evaluate_policy, gemm_gflops,
-    make_config_envs,
+    Agent, Batch, Callback, EvalResult, RunConfig, SacConfig, Trainer, evaluate_policy, gemm_gflops,
 };
 use serde_json::json;
 
@@ -79,24 +78,54 @@ fn single_env_rate(e: &mut dyn sacsim_envs::Env, repeats: usize) -> f64 {
     })
 }
 
-fn bench_envs(args: &BenchArgs) -> Result<()> {
-    let options = EnvOptions {
-        reacher: ReacherOptions::with_substeps(
-            args.substeps
-                .unwrap_or(sacsim_envs::REACHER_DEFAULT_SUBSTEPS),
-        ),
+/// The env configs a bench runs on: `--env-file`, `--env`, or (`all`) every registered env;
+/// `--set env.KEY=VALUE` and (for reacher) `--substeps` set parameters.
+fn bench_env_configs(args: &BenchArgs, all: bool) -> Result<Vec<EnvConfig>> {
+    let mut configs = match (&args.env_file, &args.env) {
+        (Some(f), _) => vec![crate::train::env_file_config(f, "--env-file")?],
+        (None, Some(id)) => vec![EnvConfig::id(
+            sacsim_envs::lookup(id)
+                .with_context(|| format!("--env {id}"))?
+                .id,
+        )],
+        (None, None) if all => sacsim_envs::registrations()
+            .into_iter()
+            .map(|r| EnvConfig::id(r.id))
+            .collect(),
+        (None, None) => vec![EnvConfig::id("pendulum")],
     };
+    for c in &mut configs {
+        for kv in &args.set {
+            if let Some((k, v)) = kv.split_once('=')
+                && let Some(p) = k.trim().strip_prefix("env.")
+            {
+                c.params
+                    .insert(p.to_string(), crate::train::toml_value(v.trim()));
+            }
+        }
+        if let Some(n) = args.substeps
+            && c.id == "reacher"
+        {
+            c.params
+                .insert("substeps".into(), toml::Value::Integer(n as i64));
+        }
+    }
+    Ok(configs)
+}
+
+fn bench_envs(args: &BenchArgs) -> Result<()> {
+    let configs = bench_env_configs(args, true)?;
     if !args.json {
         println!(
-            "{:<9} {:>9} {:>8} {:>16}",
+            "{:<14} {:>9} {:>8} {:>16}",
             "env", "num_envs", "threads", "env-steps/s"
         );
     }
-    let print = |env: EnvKind, mode: &str, n: usize, threads: usize, sps: f64| {
+    let print = |env: &str, mode: &str, n: usize, threads: usize, sps: f64| {
         if args.json {
             println!(
                 "{}",
-                json!({"env": env.name(), "mode": mode, "num_envs": n, "threads": threads, "steps_per_sec": sps})
+                json!({"env": env, "mode": mode, "num_envs": n, "threads": threads, "steps_per_sec": sps})
             );
         } else {
             let label = if mode == "single" {
@@ -104,24 +133,20 @@ fn bench_envs(args: &BenchArgs) -> Result<()> {
             } else {
                 n.to_string()
             };
-            println!(
-                "{:<9} {:>9} {:>8} {:>16.0}",
-                env.name(),
-                label,
-                threads,
-                sps
-            );
+            println!("{env:<14} {label:>9} {threads:>8} {sps:>16.0}");
         }
     };
-    for env in EnvKind::ALL {
+    for config in configs {
+        let spec = config.spec()?;
+        let env = spec.id.as_str();
         // One environment, stepped directly.
-        let mut e = make_env(env, &options)?;
+        let mut e = spec.make()?;
         let space = e.action_space().clone();
         let sps = single_env_rate(e.as_mut(), args.repeats);
         print(env, "single", 1, 1, sps);
         for n in [1usize, 16, 64, 256] {
             for threads in [1usize, 2] {
-                let mut venv = VecEnv::new(make_envs(env, &options, n)?, threads)?;
+                let mut venv = spec.make_vec(n, threads)?;
                 venv.reset(0);
                 let acts = actions(n, space.dim(), &space.low, &space.high);
                 let sps = rate(args.repeats, n as f64, 0.3, |iters| {
@@ -180,12 +205,12 @@ fn bench_sac(args: &BenchArgs) -> Result<()> {
         );
     }
     for hidden in [256usize, 128] {
-        for (env, od, ad) in [
-            (EnvKind::Pendulum, 3usize, 1usize),
-            (EnvKind::Reacher, 10, 2),
-        ] {
+        for (env, od, ad) in [("pendulum", 3usize, 1usize), ("reacher", 10, 2)] {
             for threads in [1usize, 2] {
-                let mut config = SacConfig::preset(env);
+                let mut config = SacConfig {
+                    hidden: vec![hidden, hidden],
+                    ..SacConfig::default()
+                };
                 config.hidden = vec![hidden, hidden];
                 config.batch_size = 256;
                 let pool = Arc::new(WorkerPool::new(threads));
@@ -206,14 +231,14 @@ fn bench_sac(args: &BenchArgs) -> Result<()> {
                 if args.json {
                     println!(
                         "{}",
-                        json!({"env": env.name(), "threads": threads, "batch": 256, "hidden": [hidden, hidden],
+                        json!({"env": env, "threads": threads, "batch": 256, "hidden": [hidden, hidden],
                             "ms_per_update": ms, "gflop_per_update": flops / 1e9, "floor_ms": floor_ms,
                             "fraction_of_floor": floor_ms / ms, "gemm_gflops": gflops})
                     );
                 } else {
                     println!(
                         "{:<9} {:>8} {:>6} {:>8} {:>11.2} {:>13.3} {:>9.2} {:>8.0}%",
-                        env.name(),
+                        env,
                         threads,
                         256,
                         label,
@@ -231,139 +256,195 @@ fn bench_sac(args: &BenchArgs) -> Result<()> {
 
 struct Curve {
     start: Instant,
-    points: Vec<(u64, f64, f64)>,
+    /// `(step, mean return, seconds, success rate)` of every evaluation.
+    points: Vec<(u64, f64, f64, Option<f64>)>,
 }
 
 impl Callback for Curve {
     fn on_eval(&mut self, r: &EvalResult) -> ControlFlow<()> {
-        self.points
-            .push((r.step, r.mean(), self.start.elapsed().as_secs_f64()));
+        self.points.push((
+            r.step,
+            r.mean(),
+            self.start.elapsed().as_secs_f64(),
+            r.success_rate(),
+        ));
         ControlFlow::Continue(())
     }
 }
 
 fn bench_learn(args: &BenchArgs) -> Result<()> {
-    let env = args.env.kind();
-    let threshold = args.threshold.unwrap_or(match env {
-        EnvKind::Pendulum => -200.0,
-        EnvKind::Reacher => sacsim_envs::REACHER_REWARD_THRESHOLD,
-    });
+    let env = bench_env_configs(args, false)?.remove(0);
+    let spec = env.spec()?;
+    let id = spec.id.clone();
+    // Tasks with a success criterion are judged on the success rate, others on the return.
+    let by_success = spec.success_threshold.is_some() && args.threshold.is_none();
+    let threshold = match (args.threshold, spec.reward_threshold) {
+        (Some(t), _) => t,
+        (None, Some(t)) => t,
+        (None, None) if by_success => f64::NAN,
+        (None, None) => {
+            bail!("env '{id}' has no reward threshold and no success criterion: pass --threshold")
+        }
+    };
+    let target = args.success_rate;
+    let met = |mean: f64, success: Option<f64>| {
+        if by_success {
+            success.is_some_and(|s| s >= target)
+        } else {
+            mean >= threshold
+        }
+    };
+    let criterion = if by_success {
+        format!(
+            "success rate of the final policy over {} episodes >= {:.0}%",
+            args.final_episodes,
+            100.0 * target
+        )
+    } else {
+        format!(
+            "mean return of the final policy over {} episodes >= {threshold}",
+            args.final_episodes
+        )
+    };
     let seeds = parse_seeds(&args.seeds)?;
     if seeds.is_empty() {
         bail!("--seeds {}: no seeds", args.seeds);
     }
+    if args.final_episodes == 0 {
+        bail!("--final-episodes 0: expected at least 1");
+    }
     let mut finals = Vec::new();
     let mut times = Vec::new();
+    let mut walls = Vec::new();
     let mut solved = 0;
     let mut solved_10 = 0;
     for &seed in &seeds {
         let variant = sacsim_sac::variant_override(args.set.iter().map(String::as_str))?
             .unwrap_or(sacsim_sac::Variant::Sac);
-        let mut config = SacConfig::preset_for(env, variant);
+        let mut config = SacConfig::preset_for(&spec, variant)?;
         config.seed = seed;
         for kv in &args.set {
             let (k, v) = kv
                 .split_once('=')
                 .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
+            if k.trim().starts_with("env.") {
+                continue;
+            }
             config.set(k.trim(), v.trim())?;
         }
         config.validate()?;
         let start = Instant::now();
-        let mut trainer = Trainer::new(config.clone(), args.threads)?;
+        let mut trainer = Trainer::new(
+            RunConfig {
+                env: env.clone(),
+                sac: config.clone(),
+            },
+            args.threads,
+        )?;
         let mut curve = Curve {
             start,
             points: Vec::new(),
         };
         trainer.run(u64::MAX, &mut curve)?;
         let total = start.elapsed().as_secs_f64();
-        let first = curve.points.iter().find(|p| p.1 >= threshold).copied();
-        let final_eval = curve.points.last().map_or(f64::NAN, |p| p.1);
+        walls.push(total);
+        let first = curve.points.iter().find(|p| met(p.1, p.3)).copied();
+        let last = curve.points.last().copied();
         // A larger independent evaluation of the final policy.
-        let n = 100;
-        let envs = make_config_envs(&config, n)?;
-        let space = envs[0].action_space().clone();
-        let mut venv = VecEnv::new(envs, args.threads)?;
+        let n = args.final_episodes;
+        let mut venv = VecEnv::new(spec.make_many(n)?, args.threads)?;
         let steps_done = trainer.env_steps();
+        let (low, high) = {
+            let (l, h) = trainer.action_bounds();
+            (l.to_vec(), h.to_vec())
+        };
         let big = evaluate_policy(
             trainer.agent_mut(),
             &mut venv,
             n,
             sacsim_envs::derive_seed(seed, 99),
             steps_done,
-            &space.low,
-            &space.high,
+            &low,
+            &high,
         )?;
-        // The criterion: the final policy over 100 fresh episodes. The last 10-episode
-        // evaluation during training is printed beside it (it is noisier).
-        let passed = big.mean() >= threshold;
-        if passed {
-            solved += 1;
-        }
-        if final_eval >= threshold {
-            solved_10 += 1;
-        }
-        finals.push(big.mean());
+        let rate = big.success_rate();
+        let final_dist = big.final_term_mean("reward_dist").map(|d| -d);
+        // The criterion: the final policy over fresh episodes. The last 10-episode evaluation
+        // during training is printed beside it (it is noisier).
+        let passed = met(big.mean(), rate);
+        let last_met = last.is_some_and(|p| met(p.1, p.3));
+        solved += passed as usize;
+        solved_10 += last_met as usize;
+        finals.push(if by_success {
+            rate.unwrap_or(0.0)
+        } else {
+            big.mean()
+        });
         if let Some(f) = first {
             times.push(f.2);
         }
-        let after_first_min = first.map(|f| {
-            curve
-                .points
-                .iter()
-                .filter(|p| p.0 >= f.0)
-                .map(|p| p.1)
-                .fold(f64::INFINITY, f64::min)
-        });
         if args.json {
             println!(
                 "{}",
                 json!({
-                    "env": env.name(), "seed": seed, "threshold": threshold,
-                    "final_eval": final_eval, "final_eval_100": big.mean(),
-                    "criterion": "final_eval_100 >= threshold", "solved": passed,
-                    "first_step_at_threshold": first.map(|f| f.0),
-                    "seconds_to_threshold": first.map(|f| f.2),
-                    "min_eval_after_threshold": after_first_min,
-                    "seconds_total": total,
-                    "curve": curve.points.iter().map(|p| json!([p.0, p.1])).collect::<Vec<_>>(),
+                    "env": id, "seed": seed, "criterion": criterion, "solved": passed,
+                    "threshold": if by_success { None } else { Some(threshold) },
+                    "success_target": if by_success { Some(target) } else { None },
+                    "final_eval_return": big.mean(), "final_success_rate": rate,
+                    "final_mean_distance": final_dist, "final_episodes": n,
+                    "last_eval_10": last.map(|p| p.1), "last_eval_10_success": last.and_then(|p| p.3),
+                    "first_step_meeting_criterion": first.map(|f| f.0),
+                    "seconds_to_criterion": first.map(|f| f.2),
+                    "seconds_total": total, "env_steps": steps_done,
+                    "curve": curve.points.iter().map(|p| json!([p.0, p.1, p.3])).collect::<Vec<_>>(),
                 })
             );
         } else {
+            let outcome = match (rate, final_dist) {
+                (Some(r), Some(d)) => format!(
+                    "success {:.1}%, mean final distance {:.4} m, mean return {:.2}",
+                    100.0 * r,
+                    d,
+                    big.mean()
+                ),
+                _ => format!("mean return {:.2}", big.mean()),
+            };
             println!(
-                "seed {seed}: {} (final policy over 100 episodes {:.2}; last 10-episode eval {final_eval:.2}, {}); first 10-episode eval >= {threshold} at {}; worst eval after that {}; total {total:.1}s",
+                "seed {seed}: {} (final policy over {n} episodes: {outcome}); first 10-episode eval meeting it: {}; total {total:.1}s for {steps_done} steps",
                 if passed { "SOLVED" } else { "NOT SOLVED" },
-                big.mean(),
-                if final_eval >= threshold {
-                    "at or above"
-                } else {
-                    "below"
-                },
-                first.map_or("never".to_string(), |f| format!(
+                first.map_or("none".to_string(), |f| format!(
                     "step {} ({:.1}s)",
                     f.0, f.2
                 )),
-                after_first_min.map_or("-".to_string(), |m| format!("{m:.2}")),
             );
             let curve_text: Vec<String> = curve
                 .points
                 .iter()
-                .map(|p| format!("{}:{:.2}", p.0, p.1))
+                .map(|p| match p.3 {
+                    Some(sr) => format!("{}:{:.2}/{:.0}%", p.0, p.1, 100.0 * sr),
+                    None => format!("{}:{:.2}", p.0, p.1),
+                })
                 .collect();
             println!("  curve {}", curve_text.join(" "));
         }
     }
     if !args.json {
         println!(
-            "{}: {solved}/{} seeds solved (criterion: the final policy's mean return over 100 episodes >= {threshold}); {solved_10}/{} by the last 10-episode evaluation; median 100-episode return {:.1}; median time to a first 10-episode eval >= {threshold} {}",
-            env.name(),
+            "{id}: {solved}/{} seeds solved (criterion: {criterion}); {solved_10}/{} by the last 10-episode evaluation; median final {} {}; median time to a first 10-episode eval meeting it {}; median wall time {:.1}s",
             seeds.len(),
             seeds.len(),
-            median(finals.clone()),
+            if by_success { "success rate" } else { "return" },
+            if by_success {
+                format!("{:.1}%", 100.0 * median(finals.clone()))
+            } else {
+                format!("{:.1}", median(finals.clone()))
+            },
             if times.is_empty() {
                 "-".to_string()
             } else {
                 format!("{:.1}s", median(times.clone()))
-            }
+            },
+            median(walls.clone())
         );
     }
     Ok(())
@@ -398,7 +479,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
             dampratio: dr,
             ..sacsim_envs::SoftLimit::default()
         });
-        let options = ReacherOptions {
+        let options = sacsim_envs::ReacherOptions {
             substeps,
             elbow_soft_limit,
         };
@@ -441,7 +522,10 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
                 );
             }
         }
-        let mut env = make_env(EnvKind::Reacher, &EnvOptions { reacher: options })?;
+        let mut env: Box<dyn sacsim_envs::Env> = Box::new(sacsim_envs::TimeLimit::new(
+            sacsim_envs::Reacher::new(options)?,
+            sacsim_envs::REACHER_MAX_EPISODE_STEPS,
+        ));
         let us = 1e6 / single_env_rate(env.as_mut(), args.repeats);
         if args.json {
             println!(

@@ -29,24 +29,18 @@ pub enum Command {
     Bench(BenchArgs),
     /// Load a URDF file, print its links and joints, optionally simulate it under gravity.
     Urdf(UrdfArgs),
+    /// List every registered environment and every env spec file in assets/envs/.
+    Envs(EnvsArgs),
 }
 
-/// Environment names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum EnvName {
-    /// Gymnasium's Pendulum-v1, exactly.
-    Pendulum,
-    /// The Reacher-v5 task on a rapier two-link arm.
-    Reacher,
-}
-
-impl EnvName {
-    pub fn kind(self) -> sacsim_envs::EnvKind {
-        match self {
-            EnvName::Pendulum => sacsim_envs::EnvKind::Pendulum,
-            EnvName::Reacher => sacsim_envs::EnvKind::Reacher,
-        }
-    }
+#[derive(Debug, Args)]
+pub struct EnvsArgs {
+    /// Also list the env spec files (*.toml) in this folder.
+    #[arg(long, value_name = "DIR", default_value = "assets/envs")]
+    pub dir: PathBuf,
+    /// One JSON object per env, one per line.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// SAC variants.
@@ -61,9 +55,13 @@ pub enum VariantName {
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Environment to train on [default: pendulum, or the env named in --config].
-    #[arg(long, value_enum)]
-    pub env: Option<EnvName>,
+    /// Environment to train on, by id (`sacsim envs` lists them) [default: pendulum, or the
+    /// env named in --config].
+    #[arg(long, value_name = "ID")]
+    pub env: Option<String>,
+    /// Train on the env spec file FILE.toml instead (a reach task for any URDF arm).
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "env")]
+    pub env_file: Option<PathBuf>,
     /// TOML file of config values over the environment's preset.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
@@ -86,11 +84,12 @@ pub struct TrainArgs {
     /// Algorithm variant [default: sac].
     #[arg(long, value_enum)]
     pub variant: Option<VariantName>,
-    /// Override any config key, e.g. --set batch_size=512 --set hidden=64,64 (repeatable).
+    /// Override any config key, e.g. --set batch_size=512 --set hidden=64,64, or an env
+    /// parameter with env.KEY=VALUE, e.g. --set env.substeps=12 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Continue the run in RUN_DIR from its newest checkpoint (--steps may extend it).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["out", "config", "env", "seed", "variant", "set", "num_envs"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["out", "config", "env", "env_file", "seed", "variant", "set", "num_envs"])]
     pub resume: Option<PathBuf>,
     /// Start afresh in an existing sacsim run folder given by --out, deleting what it held.
     #[arg(long)]
@@ -147,9 +146,9 @@ pub struct ReplayArgs {
 
 #[derive(Debug, Args)]
 pub struct RolloutArgs {
-    /// Environment of the cases.
-    #[arg(long, value_enum)]
-    pub env: EnvName,
+    /// Environment of the cases: pendulum or reacher.
+    #[arg(long, value_name = "ID")]
+    pub env: String,
     /// Cases in the golden JSON format (initial states and actions; expected values are ignored).
     #[arg(long, value_name = "FILE")]
     pub cases: PathBuf,
@@ -182,9 +181,13 @@ pub struct BenchArgs {
     /// One JSON object per line.
     #[arg(long)]
     pub json: bool,
-    /// `learn`: environment.
-    #[arg(long, value_enum, default_value = "pendulum")]
-    pub env: EnvName,
+    /// `envs`, `learn`: environment id [default: `envs` every registered env, `learn`
+    /// pendulum].
+    #[arg(long, value_name = "ID")]
+    pub env: Option<String>,
+    /// `envs`, `learn`: an env spec file instead of a registered id.
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "env")]
+    pub env_file: Option<PathBuf>,
     /// `learn`: seeds, e.g. 0-9 or 0,3,5.
     #[arg(long, default_value = "0-9")]
     pub seeds: String,
@@ -194,9 +197,18 @@ pub struct BenchArgs {
     /// `learn`: config overrides as for `train --set`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// `learn`: evaluation threshold [default: -200 for pendulum, -3.75 for reacher].
+    /// `learn`: evaluation threshold on the mean return [default: the env's reward threshold,
+    /// -200 for pendulum, -3.75 for reacher]; tasks with a success criterion are judged on the
+    /// success rate instead (see --success-rate).
     #[arg(long)]
     pub threshold: Option<f64>,
+    /// `learn`: success rate the final policy must reach over 100 episodes, for tasks with
+    /// `is_success`.
+    #[arg(long, default_value_t = 0.9)]
+    pub success_rate: f64,
+    /// `learn`: episodes of the final evaluation.
+    #[arg(long, default_value_t = 100)]
+    pub final_episodes: usize,
     /// `envs`: Reacher solver substeps [default: 6]; `fidelity`: the one setting to measure
     /// [default: each of 2, 4, 6, 8, 12, 16].
     #[arg(long)]

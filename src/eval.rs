@@ -3,9 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use sacsim_sac::{
-    EvalResult, Trainer, evaluate_policy, latest_checkpoint, list_checkpoints, make_config_envs,
-};
+use sacsim_sac::{EvalResult, Policy, evaluate_with, find_checkpoint};
 
 use crate::cli::EvalArgs;
 use crate::run_dir;
@@ -13,29 +11,26 @@ use crate::run_dir;
 /// The checkpoint folder to use: the one saved at `step`, or the newest.
 pub fn pick_checkpoint(run: &Path, step: Option<u64>) -> Result<PathBuf> {
     run_dir::read_config(run)?;
-    match step {
-        Some(s) => {
-            let all = list_checkpoints(run);
-            match all.iter().find(|c| c.step == s) {
-                Some(c) => Ok(c.path.clone()),
-                None => bail!(
-                    "--checkpoint {s}: {} has no checkpoint at that step (it has: {})",
-                    run.display(),
-                    if all.is_empty() {
-                        "none".to_string()
-                    } else {
-                        all.iter()
-                            .map(|c| c.step.to_string())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    }
-                ),
-            }
-        }
-        None => Ok(latest_checkpoint(run)
-            .with_context(|| format!("{}: the run has no complete checkpoint", run.display()))?
-            .path),
-    }
+    let ck = find_checkpoint(run, step).map_err(|e| match step {
+        Some(s) => anyhow::anyhow!("--checkpoint {s}: {e}"),
+        None => anyhow::anyhow!("{e}"),
+    })?;
+    Ok(ck.path)
+}
+
+/// Loads a run's policy (on its own, without a trainer) and its environment.
+pub fn load_policy(run: &Path, checkpoint: Option<u64>) -> Result<(Policy, sacsim_envs::EnvSpec)> {
+    let ck = pick_checkpoint(run, checkpoint)?;
+    let policy = Policy::load_checkpoint(&ck)
+        .with_context(|| format!("{}: cannot load the checkpoint", run.display()))?;
+    let env = match policy.env_config() {
+        Some(e) => e.clone(),
+        None => run_dir::read_config(run)?.env,
+    };
+    let spec = env
+        .spec()
+        .with_context(|| format!("{}: cannot build the run's environment", run.display()))?;
+    Ok((policy, spec))
 }
 
 /// Loads a run's policy and evaluates it on `episodes` fresh episodes.
@@ -48,22 +43,22 @@ pub fn evaluate_run(
     if episodes == 0 {
         bail!("--episodes 0: expected at least 1");
     }
-    let ck = pick_checkpoint(run, checkpoint)?;
-    let mut trainer = Trainer::load_for_eval(&ck, 1)
-        .with_context(|| format!("{}: cannot load the checkpoint", run.display()))?;
-    let config = trainer.config().clone();
-    let envs = make_config_envs(&config, episodes)?;
-    let space = envs[0].action_space().clone();
-    let mut venv = sacsim_envs::VecEnv::new(envs, 2)?;
-    let steps_done = trainer.env_steps();
-    Ok(evaluate_policy(
-        trainer.agent_mut(),
+    let (mut policy, spec) = load_policy(run, checkpoint)?;
+    let mut venv = spec.make_vec(episodes, 2)?;
+    let (low, high) = {
+        let (l, h) = policy.action_bounds();
+        (l.to_vec(), h.to_vec())
+    };
+    let step = policy.step();
+    Ok(evaluate_with(
+        &mut |obs, rows, out| policy.act_normalized(obs, rows, out),
         &mut venv,
         episodes,
         seed,
-        steps_done,
-        &space.low,
-        &space.high,
+        step,
+        0,
+        &low,
+        &high,
     )?)
 }
 
@@ -84,6 +79,11 @@ pub fn run(args: EvalArgs) -> Result<i32> {
         if let Some(d) = dist {
             obj["mean_reward_dist"] = serde_json::json!(d);
         }
+        if let Some(rate) = r.success_rate() {
+            obj["success_rate"] = serde_json::json!(rate);
+            obj["mean_final_distance"] =
+                serde_json::json!(-r.final_term_mean("reward_dist").unwrap_or(f64::NAN));
+        }
         println!("{obj}");
     } else {
         println!("run          {}", args.run_dir.display());
@@ -95,6 +95,15 @@ pub fn run(args: EvalArgs) -> Result<i32> {
         println!("max return   {:.3}", max);
         if let Some(d) = dist {
             println!("reward_dist  {d:.3} (mean per episode)");
+        }
+        if let Some(rate) = r.success_rate() {
+            println!(
+                "success      {:.1}% (is_success at the final step)",
+                100.0 * rate
+            );
+            if let Some(d) = r.final_term_mean("reward_dist") {
+                println!("final dist   {:.4} m (mean)", -d);
+            }
         }
     }
     Ok(0)

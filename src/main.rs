@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod envs;
 mod eval;
 mod plots;
 mod progress;
@@ -26,6 +27,7 @@ fn main() {
         cli::Command::Rollout(a) => rollout::run(a),
         cli::Command::Bench(a) => bench::run(a),
         cli::Command::Urdf(a) => urdf::run(a),
+        cli::Command::Envs(a) => envs::run(a),
     };
     match result {
         Ok(code) => std::process::exit(code),

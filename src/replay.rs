@@ -1,26 +1,28 @@
-//! `sacsim replay`: record episodes of a trained policy with Rerun.
+//! `sacsim replay`: record episodes of a trained policy with Rerun, for any environment.
 //!
+//! Nothing here knows an environment: what is drawn comes from [`sacsim_envs::Env::scene`].
 //! Entities (Z-up, metres):
-//! - `world/arena`: the Reacher's 0.6 m border; `world/robot/<link>`: each URDF link's pose, with
-//!   its visual geometry under `world/robot/<link>/visual_<k>`; `world/robot/joints`: joint
-//!   positions; `world/fingertip`, `world/target`, `world/fingertip_trail`.
-//! - Pendulum: `world/pendulum/rod`, `world/pendulum/bob`.
-//! - Time series: `actions/<i>`, `reward/total`, `reward/<term>`, `distance` (Reacher),
-//!   `theta` (Pendulum).
+//! - `world/robot/<link>`: each URDF link's pose, its visual geometry under
+//!   `world/robot/<link>/visual_<k>`; `world/robot/joints`: the joint origins.
+//! - `world/task/<marker>`: the markers the task declares (goal, end effector, ...), and
+//!   `world/task/<marker>_trail` for those with a trail.
+//! - Plots, grouped one per view: `plots/actions/<joint>`, `plots/reward/{total,<term>}`,
+//!   `plots/task/{<series>,success}` (e.g. distance and success).
 //!
-//! Timelines: `step` (global, episodes one after another) and `episode`.
+//! A blueprint is sent with the recording: the 3D view takes the left two thirds, the three
+//! plots share the right third. Timelines: `step` (global, episodes one after another) and
+//! `episode`.
 
 use anyhow::{Context, Result, bail};
 use rerun::RecordingStream;
-use sacsim_envs::{
-    Env, EnvKind, PENDULUM_MAX_EPISODE_STEPS, Pendulum, REACHER_MAX_EPISODE_STEPS, Reacher,
-    ReacherOptions, TimeLimit,
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
 };
-use sacsim_sac::{Agent, Trainer};
+use sacsim_envs::{Env, MarkerShape};
 use sacsim_sim::{Geometry, Simulation, Transform};
 
 use crate::cli::ReplayArgs;
-use crate::eval::pick_checkpoint;
+use crate::eval::load_policy;
 
 fn quat(t: &Transform) -> rerun::Quaternion {
     rerun::Quaternion::from_xyzw(t.rotation.map(|v| v as f32))
@@ -72,13 +74,14 @@ fn log_robot_geometry(rec: &RecordingStream, sim: &Simulation) -> Result<()> {
                     path.as_str(),
                     &rerun::Ellipsoids3D::from_radii([*radius as f32]).with_colors([c]),
                 )?,
-                Geometry::Mesh { path: file, .. } => {
-                    if file.is_file() {
-                        let asset = rerun::Asset3D::from_file_path(file)
-                            .with_context(|| format!("cannot read mesh {}", file.display()))?;
-                        rec.log_static(path.as_str(), &asset)?;
-                    }
-                }
+                Geometry::Mesh { path: file, .. } => match rerun::Asset3D::from_file_path(file) {
+                    Ok(asset) => rec.log_static(path.as_str(), &asset)?,
+                    Err(e) => eprintln!(
+                        "warning: link '{}': mesh {} not drawn: {e}",
+                        link.name,
+                        file.display()
+                    ),
+                },
             }
         }
     }
@@ -117,88 +120,77 @@ fn log_scalar(rec: &RecordingStream, path: &str, v: f64) -> Result<()> {
     Ok(())
 }
 
-fn act(agent: &mut Agent, obs: &[f64], low: &[f64], high: &[f64]) -> Vec<f64> {
-    let mut a = vec![0.0f32; low.len()];
-    agent.act(obs, 1, true, &mut a);
-    let mut out = vec![0.0; low.len()];
-    sacsim_sac::scale_actions(&a, low, high, &mut out);
-    out
+fn rgba(c: [f32; 4]) -> rerun::Color {
+    color(Some(c))
 }
 
-fn replay_reacher(
+/// The layout: the 3D scene large on the left, the three plot groups stacked on the right.
+fn send_layout(rec: &RecordingStream) -> Result<()> {
+    let plots = Vertical::new([
+        TimeSeriesView::new("actions")
+            .with_origin("plots/actions")
+            .into(),
+        TimeSeriesView::new("reward")
+            .with_origin("plots/reward")
+            .into(),
+        TimeSeriesView::new("task").with_origin("plots/task").into(),
+    ]);
+    let root = Horizontal::new([
+        Spatial3DView::new("scene").with_origin("world").into(),
+        plots.into(),
+    ])
+    .with_column_shares([2.0, 1.0]);
+    Blueprint::new(root).send(
+        rec,
+        BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        },
+    )?;
+    Ok(())
+}
+
+/// Records `episodes` episodes of `act` on `env`, drawing what its scene declares.
+fn record(
     rec: &RecordingStream,
-    agent: &mut Agent,
-    substeps: usize,
+    env: &mut dyn Env,
+    act: &mut dyn FnMut(&[f64]) -> Vec<f64>,
+    action_names: &[String],
     episodes: usize,
     seed: u64,
 ) -> Result<()> {
-    let mut env = TimeLimit::new(
-        Reacher::new(ReacherOptions::with_substeps(substeps))?,
-        REACHER_MAX_EPISODE_STEPS,
-    );
-    let space = env.action_space().clone();
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    let h = 0.3f32;
-    rec.log_static(
-        "world/arena",
-        &rerun::LineStrips3D::new([[
-            [-h, -h, 0.0],
-            [h, -h, 0.0],
-            [h, h, 0.0],
-            [-h, h, 0.0],
-            [-h, -h, 0.0],
-        ]])
-        .with_radii([0.004])
-        .with_colors([rerun::Color::from_rgb(120, 120, 120)]),
-    )?;
-    log_robot_geometry(rec, env.inner().simulation())?;
+    let mut obs = env.reset(Some(sacsim_envs::derive_seed(seed, 0)));
+    if let Some(sim) = env.scene().and_then(|s| s.robot) {
+        log_robot_geometry(rec, sim)?;
+    }
     let mut step = 0i64;
     for ep in 0..episodes {
-        let mut obs = env.reset(Some(sacsim_envs::derive_seed(seed, ep as u64)));
-        let mut trail: Vec<[f32; 3]> = Vec::new();
-        let target = env.inner().target();
+        if ep > 0 {
+            obs = env.reset(Some(sacsim_envs::derive_seed(seed, ep as u64)));
+        }
+        let mut trails: Vec<(String, Vec<[f32; 3]>)> = Vec::new();
         loop {
             rec.set_time_sequence("step", step);
             rec.set_time_sequence("episode", ep as i64);
-            let r = env.inner();
-            log_robot_pose(rec, r.simulation())?;
-            let tip = pos(r.fingertip());
-            trail.push(tip);
-            rec.log(
-                "world/fingertip",
-                &rerun::Points3D::new([tip])
-                    .with_radii([0.011])
-                    .with_colors([rerun::Color::from_rgb(0, 200, 150)]),
-            )?;
-            rec.log(
-                "world/target",
-                &rerun::Points3D::new([[target[0] as f32, target[1] as f32, 0.01]])
-                    .with_radii([0.009])
-                    .with_colors([rerun::Color::from_rgb(230, 50, 50)]),
-            )?;
-            rec.log(
-                "world/fingertip_trail",
-                &rerun::LineStrips3D::new([trail.clone()])
-                    .with_radii([0.002])
-                    .with_colors([rerun::Color::from_rgb(0, 160, 120)]),
-            )?;
-            let action = act(agent, &obs, &space.low, &space.high);
+            log_scene(rec, env, &mut trails)?;
+            let action = act(&obs);
             let t = env.step(&action)?;
-            for (j, a) in action.iter().enumerate() {
-                log_scalar(rec, &format!("actions/{j}"), *a)?;
+            for (name, a) in action_names.iter().zip(&action) {
+                log_scalar(rec, &format!("plots/actions/{name}"), *a)?;
             }
-            log_scalar(rec, "reward/total", t.info.reward)?;
+            log_scalar(rec, "plots/reward/total", t.info.reward)?;
             for (name, v) in env.reward_terms().iter().zip(&t.terms) {
-                log_scalar(rec, &format!("reward/{name}"), *v)?;
+                log_scalar(rec, &format!("plots/reward/{name}"), *v)?;
             }
-            log_scalar(
-                rec,
-                "distance",
-                (t.obs[8].powi(2) + t.obs[9].powi(2)).sqrt(),
-            )?;
+            if let Some(s) = t.info.success {
+                log_scalar(rec, "plots/task/success", if s { 1.0 } else { 0.0 })?;
+            }
             obs = t.obs;
             step += 1;
             if t.info.terminated || t.info.truncated {
+                rec.set_time_sequence("step", step);
+                log_scene(rec, env, &mut trails)?;
                 break;
             }
         }
@@ -206,51 +198,55 @@ fn replay_reacher(
     Ok(())
 }
 
-fn replay_pendulum(
+/// Logs the robot's pose, the task's markers (extending their trails) and its series.
+fn log_scene(
     rec: &RecordingStream,
-    agent: &mut Agent,
-    episodes: usize,
-    seed: u64,
+    env: &dyn Env,
+    trails: &mut Vec<(String, Vec<[f32; 3]>)>,
 ) -> Result<()> {
-    let mut env = TimeLimit::new(Pendulum::new(), PENDULUM_MAX_EPISODE_STEPS);
-    let space = env.action_space().clone();
-    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    rec.log_static(
-        "world/pendulum/pivot",
-        &rerun::Points3D::new([[0.0f32, 0.0, 0.0]]).with_radii([0.04]),
-    )?;
-    let mut step = 0i64;
-    for ep in 0..episodes {
-        let mut obs = env.reset(Some(sacsim_envs::derive_seed(seed, ep as u64)));
-        loop {
-            rec.set_time_sequence("step", step);
-            rec.set_time_sequence("episode", ep as i64);
-            let [theta, _] = env.inner().state();
-            // theta = 0 is upright; the rod swings in the x-z plane.
-            let bob = [theta.sin() as f32, 0.0, theta.cos() as f32];
-            rec.log(
-                "world/pendulum/rod",
-                &rerun::LineStrips3D::new([[[0.0, 0.0, 0.0], bob]])
-                    .with_radii([0.03])
-                    .with_colors([rerun::Color::from_rgb(200, 80, 60)]),
-            )?;
-            rec.log(
-                "world/pendulum/bob",
-                &rerun::Points3D::new([bob])
-                    .with_radii([0.08])
-                    .with_colors([rerun::Color::from_rgb(60, 60, 200)]),
-            )?;
-            log_scalar(rec, "theta", sacsim_envs::angle_normalize(theta))?;
-            let action = act(agent, &obs, &space.low, &space.high);
-            let t = env.step(&action)?;
-            log_scalar(rec, "actions/0", action[0])?;
-            log_scalar(rec, "reward/total", t.info.reward)?;
-            obs = t.obs;
-            step += 1;
-            if t.info.terminated || t.info.truncated {
-                break;
+    let Some(scene) = env.scene() else {
+        return Ok(());
+    };
+    if let Some(sim) = scene.robot {
+        log_robot_pose(rec, sim)?;
+    }
+    for m in &scene.markers {
+        let path = format!("world/task/{}", m.name);
+        match m.shape {
+            MarkerShape::Point(p) => {
+                rec.log(
+                    path.as_str(),
+                    &rerun::Points3D::new([pos(p)])
+                        .with_radii([m.radius])
+                        .with_colors([rgba(m.rgba)]),
+                )?;
+                if m.trail {
+                    let trail = match trails.iter_mut().find(|(n, _)| n == m.name) {
+                        Some((_, t)) => t,
+                        None => {
+                            trails.push((m.name.to_string(), Vec::new()));
+                            &mut trails.last_mut().expect("just pushed").1
+                        }
+                    };
+                    trail.push(pos(p));
+                    rec.log(
+                        format!("{path}_trail").as_str(),
+                        &rerun::LineStrips3D::new([trail.clone()])
+                            .with_radii([m.radius * 0.2])
+                            .with_colors([rgba(m.rgba)]),
+                    )?;
+                }
             }
+            MarkerShape::Segment(a, b) => rec.log(
+                path.as_str(),
+                &rerun::LineStrips3D::new([[pos(a), pos(b)]])
+                    .with_radii([m.radius])
+                    .with_colors([rgba(m.rgba)]),
+            )?,
         }
+    }
+    for (name, v) in &scene.series {
+        log_scalar(rec, &format!("plots/task/{name}"), *v)?;
     }
     Ok(())
 }
@@ -259,10 +255,19 @@ pub fn run(args: ReplayArgs) -> Result<i32> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least 1");
     }
-    let ck = pick_checkpoint(&args.run_dir, args.checkpoint)?;
-    let mut trainer = Trainer::load_for_eval(&ck, 1)
-        .with_context(|| format!("{}: cannot load the checkpoint", args.run_dir.display()))?;
-    let config = trainer.config().clone();
+    let (mut policy, spec) = load_policy(&args.run_dir, args.checkpoint)?;
+    let ck = policy.checkpoint_path().to_path_buf();
+    let mut env = spec.make()?;
+    let action_names: Vec<String> = match env.scene().and_then(|s| s.robot) {
+        Some(sim) if sim.dof() == env.action_space().dim() => sim
+            .description()
+            .movable_joints()
+            .map(|j| j.name.clone())
+            .collect(),
+        _ => (0..env.action_space().dim())
+            .map(|i| i.to_string())
+            .collect(),
+    };
     let builder = rerun::RecordingStreamBuilder::new("sacsim");
     let out = args
         .out
@@ -301,23 +306,28 @@ pub fn run(args: ReplayArgs) -> Result<i32> {
             out.display().to_string(),
         )
     };
-    match config.env {
-        EnvKind::Reacher => replay_reacher(
-            &rec,
-            trainer.agent_mut(),
-            config.reacher_substeps,
-            args.episodes,
-            args.seed,
-        )?,
-        EnvKind::Pendulum => replay_pendulum(&rec, trainer.agent_mut(), args.episodes, args.seed)?,
-    }
+    send_layout(&rec)?;
+    let ad = policy.act_dim();
+    let mut act = |obs: &[f64]| {
+        let mut a = vec![0.0; ad];
+        policy.act(obs, 1, &mut a);
+        a
+    };
+    record(
+        &rec,
+        env.as_mut(),
+        &mut act,
+        &action_names,
+        args.episodes,
+        args.seed,
+    )?;
     rec.flush_blocking()
         .context("cannot finish the recording")?;
     drop(rec);
     println!(
         "recorded {} {} episode(s) of {} (checkpoint {}) to {target}",
         args.episodes,
-        config.env,
+        spec.id,
         args.run_dir.display(),
         ck.display()
     );

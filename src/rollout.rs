@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use sacsim_envs::golden::{self, PendulumFile, ReacherFile};
-use sacsim_envs::{EnvKind, REACHER_DEFAULT_SUBSTEPS, ReacherOptions};
+use sacsim_envs::{REACHER_DEFAULT_SUBSTEPS, ReacherOptions};
 
 use crate::cli::RolloutArgs;
 
@@ -11,8 +11,11 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("--cases {}: cannot read the file", path.display()))?;
     let version = env!("CARGO_PKG_VERSION");
-    let out = match args.env.kind() {
-        EnvKind::Pendulum => {
+    let id = sacsim_envs::lookup(&args.env)
+        .with_context(|| format!("--env {}", args.env))?
+        .id;
+    let out = match id.as_str() {
+        "pendulum" => {
             let file: PendulumFile = serde_json::from_str(&text).with_context(|| {
                 format!("--cases {}: not a Pendulum cases file", path.display())
             })?;
@@ -28,7 +31,7 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
                 cases,
             })?
         }
-        EnvKind::Reacher => {
+        "reacher" => {
             let file: ReacherFile = serde_json::from_str(&text)
                 .with_context(|| format!("--cases {}: not a Reacher cases file", path.display()))?;
             let substeps = args.substeps.unwrap_or(REACHER_DEFAULT_SUBSTEPS);
@@ -49,6 +52,7 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
                 cases,
             })?
         }
+        other => anyhow::bail!("--env {other}: recorded cases exist for pendulum and reacher only"),
     };
     println!("{out}");
     Ok(0)

@@ -15,13 +15,13 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use sacsim_sac::{EvalResult, LogRow, SacConfig};
+use sacsim_sac::{EvalResult, LogRow, RunConfig};
 
 pub const CONFIG: &str = "config.toml";
 /// The marker that makes a folder a sacsim run folder (and so replaceable by `--force`).
 pub const MARKER: &str = "run.json";
 /// The run-folder layout version written into the marker.
-pub const RUN_FORMAT: u32 = 1;
+pub const RUN_FORMAT: u32 = 2;
 pub const METRICS: &str = "metrics.csv";
 pub const EVALS: &str = "evals.csv";
 pub const ACTIONS: &str = "actions.json";
@@ -52,12 +52,12 @@ pub fn timestamp() -> String {
 }
 
 /// The default folder of a new run.
-pub fn default_run_dir(config: &SacConfig) -> PathBuf {
+pub fn default_run_dir(config: &RunConfig) -> PathBuf {
     PathBuf::from("runs").join(format!(
         "{}-{}-s{}-{}",
-        config.env.name(),
-        config.variant.name(),
-        config.seed,
+        config.env.id,
+        config.sac.variant.name(),
+        config.sac.seed,
         timestamp()
     ))
 }
@@ -170,7 +170,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Reads a run folder's config.
-pub fn read_config(dir: &Path) -> Result<SacConfig> {
+pub fn read_config(dir: &Path) -> Result<RunConfig> {
     if !dir.is_dir() {
         bail!("{}: no such run folder", dir.display());
     }
@@ -181,11 +181,8 @@ pub fn read_config(dir: &Path) -> Result<SacConfig> {
             dir.display()
         )
     })?;
-    let mut config = SacConfig::preset(sacsim_envs::EnvKind::Pendulum);
-    config
-        .merge_toml(&text, &path.display().to_string())
-        .with_context(|| format!("{}: invalid config", path.display()))?;
-    Ok(config)
+    RunConfig::from_toml(&text, &path.display().to_string())
+        .with_context(|| format!("{}: invalid config", path.display()))
 }
 
 pub const METRICS_HEADER: &str = "step,wall_time,episodes,updates,episode_return,episode_length,eval_return,critic_loss,actor_loss,alpha_loss,value_loss,alpha,entropy,q_mean,env_steps_per_sec,updates_per_sec";

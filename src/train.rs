@@ -6,8 +6,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
+use sacsim_envs::EnvConfig;
 use sacsim_sac::{
-    Callback, EvalResult, LogRow, SacConfig, SacError, Trainer, Variant, latest_checkpoint,
+    Callback, EvalResult, LogRow, RunConfig, SacConfig, SacError, Trainer, Variant,
+    latest_checkpoint,
 };
 
 use crate::cli::{TrainArgs, VariantName};
@@ -17,50 +19,97 @@ use crate::run_dir::{
     self, ACTIONS, ActionHistograms, CONFIG, Csv, EVALS, EVALS_HEADER, METRICS, METRICS_HEADER,
 };
 
-/// The preset of `--env`, then `--config`, then the typed flags, then every `--set`.
-pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
+/// An env spec file given on the command line, made absolute so the run folder works from any
+/// directory.
+pub fn env_file_config(path: &Path, flag: &str) -> Result<EnvConfig> {
+    let abs = std::fs::canonicalize(path)
+        .with_context(|| format!("{flag} {}: cannot read the file", path.display()))?;
+    let spec = sacsim_envs::load_spec_file(&abs, &Default::default())
+        .with_context(|| format!("{flag} {}", path.display()))?;
+    Ok(EnvConfig {
+        id: spec.id,
+        file: Some(abs),
+        params: Default::default(),
+    })
+}
+
+/// Splits `--set` values into env parameters (`env.KEY=VALUE`) and algorithm keys.
+fn split_sets(sets: &[String]) -> Result<(Vec<(String, String)>, Vec<(String, String)>)> {
+    let mut env = Vec::new();
+    let mut sac = Vec::new();
+    for kv in sets {
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
+        let (k, v) = (k.trim().to_string(), v.trim().to_string());
+        match k.strip_prefix("env.") {
+            Some(p) => env.push((p.to_string(), v)),
+            None => sac.push((k, v)),
+        }
+    }
+    Ok((env, sac))
+}
+
+/// A command-line value as TOML: an integer, a float, a boolean, or else a string.
+pub fn toml_value(text: &str) -> toml::Value {
+    if let Ok(i) = text.parse::<i64>() {
+        toml::Value::Integer(i)
+    } else if let Ok(f) = text.parse::<f64>() {
+        toml::Value::Float(f)
+    } else if let Ok(b) = text.parse::<bool>() {
+        toml::Value::Boolean(b)
+    } else {
+        toml::Value::String(text.to_string())
+    }
+}
+
+/// The env and its preset from `--env`/`--env-file`, then `--config`, then the typed flags,
+/// then every `--set`.
+pub fn resolve_config(args: &TrainArgs) -> Result<RunConfig> {
     let mut file_config = None;
     if let Some(path) = &args.config {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("--config {}: cannot read the file", path.display()))?;
-        let table: toml::Table = toml::from_str(&text)
-            .with_context(|| format!("--config {}: not valid TOML", path.display()))?;
-        let file_env = match table.get("env") {
-            Some(v) => Some(
-                v.as_str()
-                    .unwrap_or_default()
-                    .parse::<sacsim_envs::EnvKind>()
-                    .with_context(|| format!("--config {}: key 'env'", path.display()))?,
-            ),
-            None => None,
-        };
-        let file_variant = match table.get("variant") {
-            Some(v) => Some(
-                v.as_str()
-                    .unwrap_or_default()
-                    .parse::<Variant>()
-                    .with_context(|| format!("--config {}: key 'variant'", path.display()))?,
-            ),
-            None => None,
-        };
-        if let (Some(a), Some(f)) = (args.env, file_env)
-            && a.kind() != f
-        {
-            {
-                bail!(
-                    "--config {} is for env {f}, but --env {} was given",
-                    path.display(),
-                    a.kind()
-                );
-            }
-        }
-        file_config = Some((text, path, file_env, file_variant));
+        let source = path.display().to_string();
+        let (file_env, file_variant) = RunConfig::file_choices(&text, &source)
+            .with_context(|| format!("--config {}", path.display()))?;
+        file_config = Some((text, source, file_env, file_variant));
     }
-    let env = args
-        .env
-        .map(|e| e.kind())
-        .or(file_config.as_ref().and_then(|f| f.2))
-        .unwrap_or(sacsim_envs::EnvKind::Pendulum);
+    let (env_sets, sac_sets) = split_sets(&args.set)?;
+    let mut env = match (&args.env_file, &args.env) {
+        (Some(f), _) => env_file_config(f, "--env-file")?,
+        (None, Some(id)) => {
+            let reg = sacsim_envs::lookup(id).with_context(|| format!("--env {id}"))?;
+            EnvConfig::id(reg.id)
+        }
+        (None, None) => file_config
+            .as_ref()
+            .and_then(|f| f.2.clone())
+            .unwrap_or_else(|| EnvConfig::id("pendulum")),
+    };
+    if let Some((_, source, Some(file_env), _)) = &file_config
+        && (args.env.is_some() || args.env_file.is_some())
+        && (file_env.id != env.id || file_env.file.is_some() != env.file.is_some())
+    {
+        bail!(
+            "--config {source} is for env {}, but {} was given",
+            file_env.id,
+            if args.env_file.is_some() {
+                "--env-file"
+            } else {
+                "--env"
+            }
+        );
+    }
+    if let Some((_, _, Some(file_env), _)) = &file_config
+        && file_env.id == env.id
+    {
+        env.params.extend(file_env.params.clone());
+    }
+    for (k, v) in &env_sets {
+        env.params.insert(k.clone(), toml_value(v));
+    }
+    let spec = env.spec().context("the environment")?;
     // The variant picks the preset: --variant, else a --set variant=..., else the file's.
     let variant = match args.variant {
         Some(VariantName::Sac) => Some(Variant::Sac),
@@ -70,28 +119,32 @@ pub fn resolve_config(args: &TrainArgs) -> Result<SacConfig> {
     .or(sacsim_sac::variant_override(args.set.iter().map(String::as_str)).context("--set")?)
     .or(file_config.as_ref().and_then(|f| f.3))
     .unwrap_or(Variant::Sac);
-    let mut config = SacConfig::preset_for(env, variant);
-    if let Some((text, path, _, _)) = &file_config {
+    let mut config = RunConfig {
+        sac: SacConfig::preset_for(&spec, variant)?,
+        env,
+    };
+    if let Some((text, source, _, _)) = &file_config {
+        let env_before = config.env.clone();
         config
-            .merge_toml(text, &path.display().to_string())
-            .with_context(|| format!("--config {}", path.display()))?;
+            .merge_toml(text, source)
+            .with_context(|| format!("--config {source}"))?;
+        // The env was chosen above (flags over the file); the file's [sac] keys apply.
+        config.env = env_before;
     }
+    let sac = &mut config.sac;
     if let Some(s) = args.seed {
-        config.seed = s;
+        sac.seed = s;
     }
     if let Some(s) = args.steps {
-        config.total_steps = s;
+        sac.total_steps = s;
     }
     if let Some(n) = args.num_envs {
-        config.num_envs = n;
+        sac.num_envs = n;
     }
-    for kv in &args.set {
-        let (k, v) = kv
-            .split_once('=')
-            .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
-        config.set(k.trim(), v.trim()).context("--set")?;
+    for (k, v) in &sac_sets {
+        sac.set(k, v).context("--set")?;
     }
-    config.validate()?;
+    sac.validate()?;
     Ok(config)
 }
 
@@ -194,7 +247,7 @@ pub fn run(args: TrainArgs) -> Result<i32> {
         })?;
         let mut t = Trainer::load_checkpoint(&ck.path, args.threads, None)
             .with_context(|| format!("--resume {}", dir.display()))?;
-        if t.config().env != on_disk.env {
+        if t.env_config().is_some_and(|e| e.id != on_disk.env.id) {
             bail!(
                 "--resume {}: config.toml and the checkpoint disagree on the env",
                 dir.display()
@@ -207,7 +260,11 @@ pub fn run(args: TrainArgs) -> Result<i32> {
         }
         if let Some(s) = args.steps {
             t.set_total_steps(s);
-            run_dir::write_atomic(&dir.join(CONFIG), t.config().to_toml().as_bytes())?;
+            let run = t.run_config().unwrap_or(RunConfig {
+                env: on_disk.env.clone(),
+                sac: t.config().clone(),
+            });
+            run_dir::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())?;
         }
         (t, dir.clone(), Some(ck.step))
     } else {
@@ -216,9 +273,13 @@ pub fn run(args: TrainArgs) -> Result<i32> {
             .out
             .clone()
             .unwrap_or_else(|| run_dir::default_run_dir(&config));
-        let t = Trainer::new(config, args.threads)?;
+        let t = Trainer::new(config.clone(), args.threads)?;
         run_dir::create(&dir, args.force)?;
-        run_dir::write_atomic(&dir.join(CONFIG), t.config().to_toml().as_bytes())?;
+        let run = RunConfig {
+            env: config.env,
+            sac: t.config().clone(),
+        };
+        run_dir::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())?;
         (t, dir, None)
     };
     let config = trainer.config().clone();
@@ -263,7 +324,11 @@ pub fn run(args: TrainArgs) -> Result<i32> {
     if !args.quiet {
         let what = match resumed_at {
             Some(s) => format!("resuming {} from step {s}", dir.display()),
-            None => format!("training {} into {}", config.env, dir.display()),
+            None => format!(
+                "training {} into {}",
+                trainer.env_config().map_or("?", |e| e.id.as_str()),
+                dir.display()
+            ),
         };
         cb.progress.println(&format!(
             "{what}: {} {} steps, seed {}, {} env copies, {} threads (config: {})",

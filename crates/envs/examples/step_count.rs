@@ -7,17 +7,13 @@
 //! valgrind --tool=callgrind target/release/examples/step_count reacher 3000
 //! ```
 
-use sacsim_envs::{EnvKind, EnvOptions, make_env};
+use sacsim_envs::{EnvParams, make};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let kind: EnvKind = args
-        .get(1)
-        .map_or("pendulum", |s| s.as_str())
-        .parse()
-        .expect("env name");
+    let kind = args.get(1).map_or("pendulum", |s| s.as_str());
     let steps: usize = args.get(2).map_or(1000, |s| s.parse().expect("step count"));
-    let mut env = make_env(kind, &EnvOptions::default()).expect("env");
+    let mut env = make(kind, &EnvParams::new()).expect("env");
     let dim = env.action_space().dim();
     let mut obs = vec![0.0; env.observation_space().dim()];
     let mut terms = vec![0.0; env.reward_terms().len()];

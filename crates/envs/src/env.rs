@@ -24,9 +24,24 @@ pub enum EnvError {
     /// A state given to `set_state` has the wrong shape or values.
     #[error("state: {0}")]
     BadState(String),
-    /// No environment of that name.
-    #[error("unknown environment '{0}': expected one of pendulum, reacher")]
-    UnknownEnv(String),
+    /// No environment of that id.
+    #[error("unknown environment '{id}': expected one of {known}")]
+    UnknownEnv {
+        /// The id asked for.
+        id: String,
+        /// The registered ids, comma-separated.
+        known: String,
+    },
+    /// A bad environment spec file or parameter: the file (or env id), the key, what was wrong.
+    #[error("{source_name}: {key}: {message}")]
+    BadSpec {
+        /// The spec file or env id.
+        source_name: String,
+        /// The key (dotted for nested tables).
+        key: String,
+        /// What was expected.
+        message: String,
+    },
     /// Bad environment options.
     #[error("{0}")]
     BadOption(String),
@@ -41,6 +56,45 @@ pub struct StepInfo {
     pub terminated: bool,
     /// The episode was cut off (time limit): bootstrap from the final observation.
     pub truncated: bool,
+    /// Gymnasium-Robotics' `is_success`: the task's goal is met in this state (`None` for tasks
+    /// without a success criterion).
+    pub success: Option<bool>,
+}
+
+/// What an environment shows of itself, for rendering: its robot (links and poses come from
+/// the simulation and its URDF) and the markers its task declares.
+#[derive(Debug, Clone)]
+pub struct Scene<'a> {
+    /// The simulated robot, if the environment has one.
+    pub robot: Option<&'a sacsim_sim::Simulation>,
+    /// Task markers (goal, end effector, ...), in world coordinates (m, Z-up).
+    pub markers: Vec<Marker>,
+    /// Task quantities worth plotting beside the reward (e.g. `distance`), by name.
+    pub series: Vec<(&'static str, f64)>,
+}
+
+/// A marker a task declares for rendering.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Marker {
+    /// Entity name (`goal`, `end_effector`, ...).
+    pub name: &'static str,
+    /// Where and what.
+    pub shape: MarkerShape,
+    /// Radius of the point or line (m).
+    pub radius: f32,
+    /// Colour.
+    pub rgba: [f32; 4],
+    /// Draw the path it takes during an episode as well.
+    pub trail: bool,
+}
+
+/// A marker's geometry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MarkerShape {
+    /// A point.
+    Point([f64; 3]),
+    /// A line segment.
+    Segment([f64; 3], [f64; 3]),
 }
 
 /// Everything needed to put an environment back exactly where it was: its physical state, its
@@ -95,6 +149,11 @@ pub trait Env: Send {
     /// Restores a snapshot taken from an environment of the same kind.
     fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError>;
 
+    /// What to draw of the current state (`None`: nothing to draw).
+    fn scene(&self) -> Option<Scene<'_>> {
+        None
+    }
+
     /// Starts an episode and returns its first observation.
     fn reset(&mut self, seed: Option<u64>) -> Vec<f64> {
         let mut obs = vec![0.0; self.observation_space().dim()];
@@ -137,6 +196,9 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
         (**self).restore(snapshot)
+    }
+    fn scene(&self) -> Option<Scene<'_>> {
+        (**self).scene()
     }
 }
 
@@ -230,5 +292,8 @@ impl<E: Env> Env for TimeLimit<E> {
         self.env.restore(snapshot)?;
         self.elapsed = snapshot.elapsed as usize;
         Ok(())
+    }
+    fn scene(&self) -> Option<Scene<'_>> {
+        self.env.scene()
     }
 }

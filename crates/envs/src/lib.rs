@@ -4,6 +4,9 @@
 //!   `terminated` and `truncated` (never a `done`), named reward terms, box spaces.
 //! - [`Pendulum`]: exactly Gymnasium's `Pendulum-v1`.
 //! - [`Reacher`]: the `Reacher-v5` task on a rapier two-link arm loaded from URDF.
+//! - [`Reach`]: reach a goal with any URDF arm, defined by an env spec file ([`parse_spec`]).
+//! - The registry ([`register`], [`make`], [`spec`], [`EnvConfig`]): every environment by id,
+//!   with spaces, episode length, thresholds, hyperparameter preset and constructor.
 //! - [`TimeLimit`]: episode truncation as a wrapper, applied by [`make_env`].
 //! - [`VecEnv`]: N copies with contiguous batched buffers, same-step auto-reset that keeps the
 //!   true final observation, stepped in parallel on a [`WorkerPool`].
@@ -14,23 +17,36 @@
 //! depends only on `i` and the base seed, so results are bit-identical for any thread count.
 #![warn(missing_docs)]
 
+mod arm;
 mod check;
 mod env;
 pub mod golden;
 mod pendulum;
 mod pool;
+mod reach;
 mod reacher;
 mod registry;
 mod rng;
 mod space;
 mod vec_env;
 
+pub use arm::{Arm, ArmControl};
 pub use check::{CheckError, check_env};
-pub use env::{Env, EnvError, EnvSnapshot, StepInfo, TimeLimit, Transition, validate_action};
+pub use env::{
+    Env, EnvError, EnvSnapshot, Marker, MarkerShape, Scene, StepInfo, TimeLimit, Transition,
+    validate_action,
+};
 pub use pendulum::*;
 pub use pool::WorkerPool;
+pub use reach::{
+    ControlKind, REACH_DEFAULT_SUCCESS_THRESHOLD, Reach, ReachSpec, embedded_asset,
+    embedded_env_files, load_spec_file, parse_spec,
+};
 pub use reacher::*;
-pub use registry::{EnvKind, EnvOptions, make_env, make_envs, make_vec_env};
+pub use registry::{
+    EnvConfig, EnvConstructor, EnvEntry, EnvParams, EnvSpec, ParamReader, Registration, lookup,
+    make, make_vec, register, registered_ids, registrations, spec,
+};
 pub use rng::{SimRng, derive_seed, rng_from_seed, uniform, uniform01};
 pub use sacsim_sim::SoftLimit;
 pub use space::BoxSpace;

@@ -23,6 +23,9 @@ pub const PENDULUM_RESET_ANGLE: f64 = std::f64::consts::PI;
 pub const PENDULUM_RESET_SPEED: f64 = 1.0;
 /// Weight of the squared angular speed in the cost.
 pub const PENDULUM_SPEED_COST: f64 = 0.1;
+/// Mean evaluation return at which sacsim counts the swing-up as solved (Gymnasium registers
+/// none; -200 is the usual bar, e.g. rl-baselines3-zoo's benchmark).
+pub const PENDULUM_REWARD_THRESHOLD: f64 = -200.0;
 /// Weight of the squared torque in the cost.
 pub const PENDULUM_TORQUE_COST: f64 = 0.001;
 
@@ -166,6 +169,7 @@ impl Env for Pendulum {
             reward: -cost,
             terminated: false,
             truncated: false,
+            success: None,
         })
     }
 
@@ -188,4 +192,81 @@ impl Env for Pendulum {
         self.rng = snapshot.rng.clone();
         Ok(())
     }
+
+    fn scene(&self) -> Option<crate::Scene<'_>> {
+        // theta = 0 is upright; the rod (1 m) swings in the x-z plane about the pivot.
+        let bob = [self.theta.sin(), 0.0, self.theta.cos()];
+        Some(crate::Scene {
+            robot: None,
+            markers: vec![
+                crate::Marker {
+                    name: "pivot",
+                    shape: crate::MarkerShape::Point([0.0; 3]),
+                    radius: 0.04,
+                    rgba: [0.5, 0.5, 0.5, 1.0],
+                    trail: false,
+                },
+                crate::Marker {
+                    name: "rod",
+                    shape: crate::MarkerShape::Segment([0.0; 3], bob),
+                    radius: 0.03,
+                    rgba: [0.78, 0.31, 0.24, 1.0],
+                    trail: false,
+                },
+                crate::Marker {
+                    name: "bob",
+                    shape: crate::MarkerShape::Point(bob),
+                    radius: 0.08,
+                    rgba: [0.24, 0.24, 0.78, 1.0],
+                    trail: true,
+                },
+            ],
+            series: vec![("theta", angle_normalize(self.theta))],
+        })
+    }
+}
+
+/// Registry entry: `pendulum` (alias `Pendulum-v1`), no parameters.
+pub(crate) fn registration() -> crate::Registration {
+    crate::Registration::new("pendulum", |params| {
+        let bound = crate::ParamReader::new("pendulum", params).finish()?;
+        let mut preset = toml::Table::new();
+        for (k, v) in [
+            ("total_steps", toml::Value::Integer(20_000)),
+            ("learning_starts", toml::Value::Integer(2_000)),
+            ("actor_lr", toml::Value::Float(1e-3)),
+            ("critic_lr", toml::Value::Float(1e-3)),
+            ("alpha_lr", toml::Value::Float(1e-3)),
+            ("eval_interval", toml::Value::Integer(1_000)),
+            ("log_interval", toml::Value::Integer(500)),
+            ("checkpoint_interval", toml::Value::Integer(5_000)),
+        ] {
+            preset.insert(k.into(), v);
+        }
+        preset.insert(
+            "hidden".into(),
+            toml::Value::Array(vec![toml::Value::Integer(128), toml::Value::Integer(128)]),
+        );
+        Ok(crate::EnvSpec {
+            id: "pendulum".into(),
+            aliases: vec!["Pendulum-v1".into()],
+            summary: "Gymnasium's Pendulum-v1 swing-up, exactly".into(),
+            source: "built in (crates/envs/src/pendulum.rs)".into(),
+            obs_dim: 3,
+            act_dim: 1,
+            max_episode_steps: PENDULUM_MAX_EPISODE_STEPS,
+            reward_threshold: Some(PENDULUM_REWARD_THRESHOLD),
+            success_threshold: None,
+            params: bound,
+            preset,
+            sac_v_reward_scale: 5.0,
+            constructor: std::sync::Arc::new(|| {
+                Ok(Box::new(crate::TimeLimit::new(
+                    Pendulum::new(),
+                    PENDULUM_MAX_EPISODE_STEPS,
+                )))
+            }),
+        })
+    })
+    .with_aliases(&["Pendulum-v1"])
 }

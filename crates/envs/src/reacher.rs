@@ -2,8 +2,11 @@
 
 use sacsim_sim::{RobotDescription, SimParameters, Simulation, SoftLimit};
 
+use crate::arm::{Arm, ArmControl};
 use crate::rng::{SimRng, rng_from_seed, uniform};
-use crate::{BoxSpace, Env, EnvError, EnvSnapshot, StepInfo, validate_action};
+use crate::{
+    BoxSpace, Env, EnvError, EnvSnapshot, Marker, MarkerShape, Scene, StepInfo, validate_action,
+};
 
 /// The arm's URDF, compiled in so the environment works wherever the binary runs.
 pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf");
@@ -92,6 +95,11 @@ impl Default for ReacherOptions {
 ///
 /// **Episode end.** Never terminates; truncated after 50 steps.
 ///
+/// **Machinery.** The arm is the same [`Arm`] every reach task of an env spec file runs on
+/// (torque control with the URDF's gear of 200, end effector `fingertip`); what makes it exactly
+/// `Reacher-v5` is its own: the observation layout above, goals drawn in a disc rather than from
+/// reachable configurations, the control cost on the raw action, and no `is_success`.
+///
 /// **Reference.** Gymnasium 1.4.0 `Reacher-v5` on MuJoCo. The task (observation, reward, resets,
 /// episode) is the same; the dynamics come from rapier: one 0.02 s step with `substeps` solver
 /// substeps (first-order, semi-implicit) where the reference takes two 0.01 s RK4 steps, and the
@@ -100,8 +108,7 @@ impl Default for ReacherOptions {
 /// reference's fingertip is from its last RK4 stage, a difference of up to 5e-6).
 #[derive(Debug)]
 pub struct Reacher {
-    sim: Simulation,
-    fingertip: usize,
+    arm: Arm,
     target: [f64; 2],
     rng: SimRng,
     q: [f64; 2],
@@ -140,15 +147,24 @@ impl Reacher {
             substeps: options.substeps,
             gravity: [0.0, 0.0, -9.81],
         };
-        let sim =
-            Simulation::new(description, params).map_err(|e| EnvError::BadOption(e.to_string()))?;
-        let fingertip = sim
-            .description()
-            .link_index("fingertip")
-            .ok_or_else(|| EnvError::BadOption("reacher.urdf has no fingertip link".into()))?;
+        // Actions are the MuJoCo controls in [-1, 1]; the URDF's gear of 200 makes them torques.
+        let control = ArmControl::Torque {
+            scale: vec![1.0; 2],
+        };
+        let err = |key: &str, message: String| {
+            EnvError::BadOption(format!("assets/urdf/reacher.urdf: {key}: {message}"))
+        };
+        let arm = Arm::new(
+            description,
+            params,
+            "fingertip",
+            [0.0; 3],
+            None,
+            control,
+            &err,
+        )?;
         Ok(Reacher {
-            sim,
-            fingertip,
+            arm,
             target: [0.0, 0.0],
             rng: rng_from_seed(0),
             q: [0.0; 2],
@@ -160,7 +176,7 @@ impl Reacher {
 
     /// The simulation underneath (for rendering and inspection).
     pub fn simulation(&self) -> &Simulation {
-        &self.sim
+        self.arm.simulation()
     }
 
     /// The target `(x, y)`.
@@ -170,7 +186,7 @@ impl Reacher {
 
     /// The fingertip's world position.
     pub fn fingertip(&self) -> [f64; 3] {
-        self.sim.link_pose(self.fingertip).translation
+        self.arm.end_effector()
     }
 
     /// Sets the state as the reference lays it out: `qpos = [q0, q1, target_x, target_y]`,
@@ -188,17 +204,15 @@ impl Reacher {
                 "reacher state holds a non-finite value".into(),
             ));
         }
-        self.sim
-            .set_state(&qpos[..2], &qvel[..2])
-            .map_err(|e| EnvError::BadState(e.to_string()))?;
+        self.arm.set_state(&qpos[..2], &qvel[..2])?;
         self.target = [qpos[2], qpos[3]];
         self.read_state();
         Ok(())
     }
 
     fn read_state(&mut self) {
-        self.sim.q_into(&mut self.q);
-        self.sim.qd_into(&mut self.qd);
+        self.q.copy_from_slice(&self.arm.q);
+        self.qd.copy_from_slice(&self.arm.qd);
     }
 
     fn distance_vector(&self) -> [f64; 3] {
@@ -269,7 +283,7 @@ impl Env for Reacher {
             uniform(r, -REACHER_RESET_SPEED, REACHER_RESET_SPEED),
             uniform(r, -REACHER_RESET_SPEED, REACHER_RESET_SPEED),
         ];
-        self.sim
+        self.arm
             .set_state(&q, &qd)
             .expect("reset state is finite and of the arm's size");
         self.target = goal;
@@ -284,10 +298,7 @@ impl Env for Reacher {
         terms: &mut [f64],
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.action_space, action)?;
-        let controls = [action[0].clamp(-1.0, 1.0), action[1].clamp(-1.0, 1.0)];
-        self.sim
-            .step(&controls)
-            .expect("controls are finite and of the arm's size");
+        self.arm.act(action, 1);
         self.read_state();
         let d = self.distance_vector();
         let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -300,6 +311,7 @@ impl Env for Reacher {
             reward: reward_dist + reward_ctrl,
             terminated: false,
             truncated: false,
+            success: None,
         })
     }
 
@@ -330,4 +342,83 @@ impl Env for Reacher {
         self.rng = snapshot.rng.clone();
         Ok(())
     }
+
+    fn scene(&self) -> Option<Scene<'_>> {
+        let d = self.distance_vector();
+        let h = 0.3;
+        let corners = [[-h, -h, 0.0], [h, -h, 0.0], [h, h, 0.0], [-h, h, 0.0]];
+        let mut markers: Vec<Marker> = (0..4)
+            .map(|k| Marker {
+                name: ["arena_s", "arena_e", "arena_n", "arena_w"][k],
+                shape: MarkerShape::Segment(corners[k], corners[(k + 1) % 4]),
+                radius: 0.004,
+                rgba: [0.47, 0.47, 0.47, 1.0],
+                trail: false,
+            })
+            .collect();
+        markers.push(Marker {
+            name: "goal",
+            shape: MarkerShape::Point([self.target[0], self.target[1], REACHER_PLANE_Z]),
+            radius: 0.009,
+            rgba: [0.9, 0.2, 0.2, 1.0],
+            trail: false,
+        });
+        markers.push(Marker {
+            name: "end_effector",
+            shape: MarkerShape::Point(self.fingertip()),
+            radius: 0.011,
+            rgba: [0.0, 0.8, 0.6, 1.0],
+            trail: true,
+        });
+        Some(Scene {
+            robot: Some(self.arm.simulation()),
+            markers,
+            series: vec![("distance", (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())],
+        })
+    }
+}
+
+/// Registry entry: `reacher` (alias `Reacher-v5`); parameter `substeps` (default 6).
+pub(crate) fn registration() -> crate::Registration {
+    crate::Registration::new("reacher", |params| {
+        let mut p = crate::ParamReader::new("reacher", params);
+        let substeps = p.usize("substeps", REACHER_DEFAULT_SUBSTEPS, 1)?;
+        let bound = p.finish()?;
+        let mut preset = toml::Table::new();
+        for (k, v) in [
+            ("total_steps", toml::Value::Integer(200_000)),
+            ("learning_starts", toml::Value::Integer(1_000)),
+            ("actor_lr", toml::Value::Float(1e-3)),
+            ("critic_lr", toml::Value::Float(1e-3)),
+            ("alpha_lr", toml::Value::Float(1e-3)),
+            ("eval_interval", toml::Value::Integer(10_000)),
+        ] {
+            preset.insert(k.into(), v);
+        }
+        preset.insert(
+            "hidden".into(),
+            toml::Value::Array(vec![toml::Value::Integer(128), toml::Value::Integer(128)]),
+        );
+        Ok(crate::EnvSpec {
+            id: "reacher".into(),
+            aliases: vec!["Reacher-v5".into()],
+            summary: "the Reacher-v5 task on a rapier two-link arm from URDF".into(),
+            source: "built in (crates/envs/src/reacher.rs, assets/urdf/reacher.urdf)".into(),
+            obs_dim: 10,
+            act_dim: 2,
+            max_episode_steps: REACHER_MAX_EPISODE_STEPS,
+            reward_threshold: Some(REACHER_REWARD_THRESHOLD),
+            success_threshold: None,
+            params: bound,
+            preset,
+            sac_v_reward_scale: 20.0,
+            constructor: std::sync::Arc::new(move || {
+                Ok(Box::new(crate::TimeLimit::new(
+                    Reacher::new(ReacherOptions::with_substeps(substeps))?,
+                    REACHER_MAX_EPISODE_STEPS,
+                )))
+            }),
+        })
+    })
+    .with_aliases(&["Reacher-v5"])
 }

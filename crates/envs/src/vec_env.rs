@@ -27,6 +27,7 @@ struct Lanes {
     rewards: *mut f64,
     terminated: *mut bool,
     truncated: *mut bool,
+    success: *mut Option<bool>,
     returns: *mut f64,
     lengths: *mut usize,
     ended: *mut Option<(f64, usize)>,
@@ -62,6 +63,7 @@ pub struct VecEnv {
     rewards: Vec<f64>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
+    success: Vec<Option<bool>>,
     returns: Vec<f64>,
     lengths: Vec<usize>,
     ended: Vec<Option<(f64, usize)>>,
@@ -118,6 +120,7 @@ impl VecEnv {
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
+            success: vec![None; n],
             returns: vec![0.0; n],
             lengths: vec![0; n],
             ended: vec![None; n],
@@ -171,6 +174,7 @@ impl VecEnv {
         self.ended.fill(None);
         self.terminated.fill(false);
         self.truncated.fill(false);
+        self.success.fill(None);
         &self.obs
     }
 
@@ -196,6 +200,7 @@ impl VecEnv {
             rewards: self.rewards.as_mut_ptr(),
             terminated: self.terminated.as_mut_ptr(),
             truncated: self.truncated.as_mut_ptr(),
+            success: self.success.as_mut_ptr(),
             returns: self.returns.as_mut_ptr(),
             lengths: self.lengths.as_mut_ptr(),
             ended: self.ended.as_mut_ptr(),
@@ -265,6 +270,7 @@ impl VecEnv {
         self.ended.fill(None);
         self.terminated.fill(false);
         self.truncated.fill(false);
+        self.success.fill(None);
         Ok(())
     }
 
@@ -291,6 +297,12 @@ impl VecEnv {
     /// `truncated` flags of the last step.
     pub fn truncated(&self) -> &[bool] {
         &self.truncated
+    }
+
+    /// `is_success` of each copy's last step (`None` for tasks without a success criterion);
+    /// for a copy whose episode ended, that of its final state.
+    pub fn success(&self) -> &[Option<bool>] {
+        &self.success
     }
 
     /// The true final observation of copy `i` if its episode ended at the last step.
@@ -328,6 +340,7 @@ unsafe fn step_one(l: &Lanes, i: usize, od: usize, ad: usize, nt: usize) {
         *l.rewards.add(i) = info.reward;
         *l.terminated.add(i) = info.terminated;
         *l.truncated.add(i) = info.truncated;
+        *l.success.add(i) = info.success;
         let ret = &mut *l.returns.add(i);
         let len = &mut *l.lengths.add(i);
         *ret += info.reward;

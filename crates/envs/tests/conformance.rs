@@ -5,9 +5,15 @@ use sacsim_envs::*;
 
 #[test]
 fn every_env_passes_check_env() {
-    for kind in EnvKind::ALL {
-        let make = || make_env(kind, &EnvOptions::default()).unwrap();
-        check_env(&make, kind.max_episode_steps()).unwrap_or_else(|e| panic!("{kind}: {e}"));
+    let all = registrations();
+    assert!(
+        all.len() >= 4,
+        "pendulum, reacher and the two shipped reach envs"
+    );
+    for reg in all {
+        let spec = reg.default_spec().unwrap();
+        let make = || spec.make().unwrap();
+        check_env(&make, spec.max_episode_steps).unwrap_or_else(|e| panic!("{}: {e}", spec.id));
     }
 }
 
@@ -166,7 +172,12 @@ fn bad_actions_are_rejected_and_out_of_bound_actions_clip() {
 
 #[test]
 fn unknown_env_name_is_an_error() {
-    let e = "cartpole".parse::<EnvKind>().unwrap_err();
-    assert!(e.to_string().contains("cartpole"));
-    assert_eq!("Reacher".parse::<EnvKind>().unwrap(), EnvKind::Reacher);
+    let e = lookup("cartpole").unwrap_err();
+    assert!(e.to_string().contains("cartpole"), "{e}");
+    assert!(
+        e.to_string().contains("reach-arm7"),
+        "lists the known ids: {e}"
+    );
+    assert_eq!(lookup("Reacher-v5").unwrap().id, "reacher");
+    assert_eq!(lookup("PENDULUM").unwrap().id, "pendulum");
 }

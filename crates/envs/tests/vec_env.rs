@@ -3,8 +3,8 @@
 
 use sacsim_envs::*;
 
-fn run(kind: EnvKind, num_envs: usize, threads: usize, steps: usize) -> Vec<u64> {
-    let mut venv = make_vec_env(kind, &EnvOptions::default(), num_envs, threads).unwrap();
+fn run(kind: &str, num_envs: usize, threads: usize, steps: usize) -> Vec<u64> {
+    let mut venv = make_vec(kind, &EnvParams::new(), num_envs, threads).unwrap();
     venv.reset(11);
     let ad = venv.act_dim();
     let mut trace = Vec::new();
@@ -26,8 +26,9 @@ fn run(kind: EnvKind, num_envs: usize, threads: usize, steps: usize) -> Vec<u64>
 
 #[test]
 fn results_are_identical_for_every_thread_count() {
-    for kind in EnvKind::ALL {
-        let steps = kind.max_episode_steps() + 20;
+    for reg in registrations() {
+        let kind = reg.id.as_str();
+        let steps = reg.default_spec().unwrap().max_episode_steps + 20;
         let one = run(kind, 7, 1, steps);
         assert_eq!(one, run(kind, 7, 2, steps), "{kind}: 2 threads");
         assert_eq!(one, run(kind, 7, 3, steps), "{kind}: 3 threads");
@@ -38,8 +39,8 @@ fn results_are_identical_for_every_thread_count() {
 #[test]
 fn copies_are_independent_of_batch_size() {
     // Copy i depends only on i and the seed: its trajectory is the same in a batch of 3 or 5.
-    let mut small = make_vec_env(EnvKind::Pendulum, &EnvOptions::default(), 3, 1).unwrap();
-    let mut large = make_vec_env(EnvKind::Pendulum, &EnvOptions::default(), 5, 2).unwrap();
+    let mut small = make_vec("pendulum", &EnvParams::new(), 3, 1).unwrap();
+    let mut large = make_vec("pendulum", &EnvParams::new(), 5, 2).unwrap();
     small.reset(5);
     large.reset(5);
     for _ in 0..250 {
@@ -51,10 +52,10 @@ fn copies_are_independent_of_batch_size() {
 
 #[test]
 fn auto_reset_hands_back_the_true_final_observation() {
-    let mut venv = make_vec_env(EnvKind::Pendulum, &EnvOptions::default(), 2, 2).unwrap();
+    let mut venv = make_vec("pendulum", &EnvParams::new(), 2, 2).unwrap();
     venv.reset(1);
     // A twin single env follows copy 0 to know its true final observation.
-    let mut twin = make_env(EnvKind::Pendulum, &EnvOptions::default()).unwrap();
+    let mut twin = make("pendulum", &EnvParams::new()).unwrap();
     twin.reset(Some(derive_seed(1, 0)));
     let mut returns = 0.0;
     for t in 0..PENDULUM_MAX_EPISODE_STEPS {
@@ -82,11 +83,11 @@ fn auto_reset_hands_back_the_true_final_observation() {
 
 #[test]
 fn bad_batched_actions_are_rejected_before_any_copy_moves() {
-    let mut venv = make_vec_env(EnvKind::Reacher, &EnvOptions::default(), 3, 2).unwrap();
+    let mut venv = make_vec("reacher", &EnvParams::new(), 3, 2).unwrap();
     venv.reset(0);
     let before = venv.obs().to_vec();
     assert!(venv.step(&[0.0; 5]).is_err());
     assert!(venv.step(&[0.0, 0.0, 0.1, 0.1, f64::NAN, 0.0]).is_err());
     assert_eq!(venv.obs(), &before[..]);
-    assert!(make_vec_env(EnvKind::Reacher, &EnvOptions::default(), 0, 1).is_err());
+    assert!(make_vec("reacher", &EnvParams::new(), 0, 1).is_err());
 }

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use sacsim_envs::{EnvKind, WorkerPool};
+use sacsim_envs::WorkerPool;
 use sacsim_sac::{Agent, Batch, SacConfig};
 
 fn main() {
@@ -16,7 +16,7 @@ fn main() {
     };
     let (updates, threads, hidden, od, ad) =
         (arg(1, 500), arg(2, 2), arg(3, 256), arg(4, 10), arg(5, 2));
-    let mut config = SacConfig::preset(EnvKind::Reacher);
+    let mut config = SacConfig::preset_of("reacher", sacsim_sac::Variant::Sac).unwrap();
     config.hidden = vec![hidden, hidden];
     config.batch_size = 256;
     let mut agent = Agent::new(&config, od, ad, Arc::new(WorkerPool::new(threads)));

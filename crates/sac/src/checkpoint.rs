@@ -13,10 +13,15 @@ use std::path::{Path, PathBuf};
 use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use serde::{Deserialize, Serialize};
 
-use crate::trainer::EnvFactory;
-use crate::{Adam, Mlp, SacConfig, SacError, SimRng, Trainer};
+use sacsim_envs::EnvConfig;
 
-const FORMAT: u32 = 1;
+use crate::trainer::EnvFactory;
+use crate::{Adam, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Trainer};
+
+/// Format 2 keeps the environment's config apart from the algorithm's (and the action bounds);
+/// format 1 (the first release) named the env inside the config and is converted on load.
+const FORMAT: u32 = 2;
+const FORMAT_U64: u64 = FORMAT as u64;
 const MODEL: &str = "model.safetensors";
 const OPTIMIZER: &str = "optimizer.safetensors";
 const REPLAY: &str = "replay.safetensors";
@@ -47,6 +52,14 @@ struct ReplayState {
 struct CheckpointState {
     format: u32,
     config: SacConfig,
+    /// The environment (absent for a trainer built on a custom factory).
+    #[serde(default)]
+    env: Option<EnvConfig>,
+    /// The action space's bounds, so a policy loads without building its environment.
+    #[serde(default)]
+    action_low: Vec<f64>,
+    #[serde(default)]
+    action_high: Vec<f64>,
     obs_dim: usize,
     act_dim: usize,
     env_steps: u64,
@@ -335,6 +348,9 @@ impl Trainer {
         let state = CheckpointState {
             format: FORMAT,
             config: self.config.clone(),
+            env: self.env.clone(),
+            action_low: self.low.clone(),
+            action_high: self.high.clone(),
             obs_dim: self.venv.obs_dim(),
             act_dim: self.venv.act_dim(),
             env_steps: self.env_steps,
@@ -397,31 +413,27 @@ impl Trainer {
         need_replay: bool,
     ) -> Result<Trainer, SacError> {
         let state_path = dir.join(STATE);
-        let text = std::fs::read(&state_path).map_err(|e| {
-            err(
-                &state_path,
-                format!("cannot read: {e} (is this a sacsim checkpoint?)"),
+        let state = read_state(&state_path)?;
+        let mut trainer = match (factory, &state.env) {
+            (Some(f), _) => {
+                let mut t = Trainer::with_factory(state.config.clone(), threads, f)?;
+                t.env = state.env.clone();
+                t
+            }
+            (None, Some(env)) => Trainer::new(
+                crate::RunConfig {
+                    env: env.clone(),
+                    sac: state.config.clone(),
+                },
+                threads,
             )
-        })?;
-        let state: CheckpointState = serde_json::from_slice(&text).map_err(|e| {
-            err(
-                &state_path,
-                format!("corrupted or not a sacsim checkpoint: {e}"),
-            )
-        })?;
-        if state.format != FORMAT {
-            return Err(err(
-                &state_path,
-                format!("format {} is not the supported {FORMAT}", state.format),
-            ));
-        }
-        state
-            .config
-            .validate()
-            .map_err(|e| err(&state_path, e.to_string()))?;
-        let mut trainer = match factory {
-            Some(f) => Trainer::with_factory(state.config.clone(), threads, f)?,
-            None => Trainer::new(state.config.clone(), threads)?,
+            .map_err(|e| err(&state_path, format!("cannot rebuild its environment: {e}")))?,
+            (None, None) => {
+                return Err(err(
+                    &state_path,
+                    "saved by a trainer on a custom environment factory: load it with that factory",
+                ));
+            }
         };
         if trainer.venv.obs_dim() != state.obs_dim || trainer.venv.act_dim() != state.act_dim {
             return Err(err(
@@ -561,4 +573,263 @@ fn load_adam(
     }
     adam.t = t;
     Ok(())
+}
+
+/// Reads and checks `state.json`, converting the first release's format 1.
+fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
+    let text = std::fs::read(state_path).map_err(|e| {
+        err(
+            state_path,
+            format!("cannot read: {e} (is this a sacsim checkpoint?)"),
+        )
+    })?;
+    let mut value: serde_json::Value = serde_json::from_slice(&text).map_err(|e| {
+        err(
+            state_path,
+            format!("corrupted or not a sacsim checkpoint: {e}"),
+        )
+    })?;
+    let format = value.get("format").and_then(|f| f.as_u64());
+    match format {
+        Some(1) => {
+            // Format 1 named the env inside the config (`env`, `reacher_substeps`).
+            let config = value
+                .get_mut("config")
+                .and_then(|c| c.as_object_mut())
+                .ok_or_else(|| err(state_path, "format 1 checkpoint without a config"))?;
+            let id = config
+                .remove("env")
+                .and_then(|v| v.as_str().map(str::to_string))
+                .ok_or_else(|| err(state_path, "format 1 checkpoint without config.env"))?;
+            let substeps = config.remove("reacher_substeps");
+            let mut env = EnvConfig::id(id.clone());
+            if id == "reacher"
+                && let Some(n) = substeps.and_then(|v| v.as_i64())
+            {
+                env.params
+                    .insert("substeps".into(), toml::Value::Integer(n));
+            }
+            value["env"] =
+                serde_json::to_value(&env).map_err(|e| err(state_path, e.to_string()))?;
+            value["format"] = serde_json::Value::from(FORMAT);
+        }
+        Some(FORMAT_U64) => {}
+        Some(f) => {
+            return Err(err(
+                state_path,
+                format!(
+                    "checkpoint format {f}: this sacsim reads formats 1 and {FORMAT} (a newer sacsim wrote it?)"
+                ),
+            ));
+        }
+        None => {
+            return Err(err(
+                state_path,
+                "corrupted or not a sacsim checkpoint: no format",
+            ));
+        }
+    }
+    let state: CheckpointState = serde_json::from_value(value).map_err(|e| {
+        err(
+            state_path,
+            format!("corrupted or not a sacsim checkpoint: {e}"),
+        )
+    })?;
+    state
+        .config
+        .validate()
+        .map_err(|e| err(state_path, e.to_string()))?;
+    Ok(state)
+}
+
+/// The checkpoint of `run_dir` saved at `step`, or the newest (`None`).
+pub fn find_checkpoint(run_dir: &Path, step: Option<u64>) -> Result<CheckpointInfo, SacError> {
+    let all = list_checkpoints(run_dir);
+    match step {
+        None => all.into_iter().last().ok_or_else(|| {
+            err(
+                run_dir,
+                "has no complete checkpoint (is it a sacsim run folder?)",
+            )
+        }),
+        Some(s) => {
+            let steps: Vec<String> = all.iter().map(|c| c.step.to_string()).collect();
+            all.into_iter().find(|c| c.step == s).ok_or_else(|| {
+                err(
+                    run_dir,
+                    format!(
+                        "has no checkpoint at step {s} (checkpoints: {})",
+                        if steps.is_empty() {
+                            "none".to_string()
+                        } else {
+                            steps.join(", ")
+                        }
+                    ),
+                )
+            })
+        }
+    }
+}
+
+/// A trained policy on its own: the actor of a checkpoint, without a trainer, replay buffer or
+/// environment. `act` gives the deterministic action (`tanh` of the mean) scaled to the
+/// environment's action bounds, for batches of observations.
+///
+/// ```no_run
+/// let mut policy = sacsim_sac::Policy::load("runs/my-run".as_ref(), None).unwrap();
+/// let obs = vec![0.0; policy.obs_dim()];
+/// let mut action = vec![0.0; policy.act_dim()];
+/// policy.act(&obs, 1, &mut action);
+/// ```
+#[derive(Debug)]
+pub struct Policy {
+    actor: Mlp,
+    ws: MlpWorkspace,
+    rows: usize,
+    obs_buf: Vec<f32>,
+    act_buf: Vec<f32>,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    config: SacConfig,
+    env: Option<EnvConfig>,
+    step: u64,
+    path: PathBuf,
+}
+
+impl Policy {
+    /// The policy of `run_dir`'s checkpoint at `step` (`None`: the newest).
+    pub fn load(run_dir: &Path, step: Option<u64>) -> Result<Self, SacError> {
+        Self::load_checkpoint(&find_checkpoint(run_dir, step)?.path)
+    }
+
+    /// The policy of one checkpoint folder.
+    pub fn load_checkpoint(dir: &Path) -> Result<Self, SacError> {
+        let state_path = dir.join(STATE);
+        let state = read_state(&state_path)?;
+        let (od, ad) = (state.obs_dim, state.act_dim);
+        let (low, high) = if state.action_low.len() == ad && state.action_high.len() == ad {
+            (state.action_low.clone(), state.action_high.clone())
+        } else {
+            // Format 1 kept no bounds: build one copy of the environment to read them.
+            let env = state.env.as_ref().ok_or_else(|| {
+                err(
+                    &state_path,
+                    "keeps neither the action bounds nor the environment",
+                )
+            })?;
+            let e = env.spec()?.make()?;
+            (e.action_space().low.clone(), e.action_space().high.clone())
+        };
+        let mut sizes = vec![od];
+        sizes.extend(&state.config.hidden);
+        sizes.push(2 * ad);
+        let mut actor = Mlp::new("actor", &sizes, &mut sacsim_envs::rng_from_seed(0));
+        let model_path = dir.join(MODEL);
+        let bytes = read_checked(dir, MODEL, &state.files)?;
+        let model = SafeTensors::deserialize(&bytes)
+            .map_err(|e| err(&model_path, format!("not a valid safetensors file: {e}")))?;
+        load_network(&model, &model_path, &mut actor, |n| &mut n.params, "")?;
+        if !actor.is_finite() {
+            return Err(err(&model_path, "the actor holds a non-finite weight"));
+        }
+        Ok(Policy {
+            ws: actor.workspace(1),
+            rows: 1,
+            obs_buf: vec![0.0; od],
+            act_buf: vec![0.0; ad],
+            actor,
+            low,
+            high,
+            config: state.config,
+            env: state.env,
+            step: state.env_steps,
+            path: dir.to_path_buf(),
+        })
+    }
+
+    /// Observation dimension.
+    pub fn obs_dim(&self) -> usize {
+        self.actor.inputs()
+    }
+
+    /// Action dimension.
+    pub fn act_dim(&self) -> usize {
+        self.actor.outputs() / 2
+    }
+
+    /// The action bounds `(low, high)`.
+    pub fn action_bounds(&self) -> (&[f64], &[f64]) {
+        (&self.low, &self.high)
+    }
+
+    /// The algorithm config of the run.
+    pub fn config(&self) -> &SacConfig {
+        &self.config
+    }
+
+    /// The environment it was trained on (`None` for a custom factory).
+    pub fn env_config(&self) -> Option<&EnvConfig> {
+        self.env.as_ref()
+    }
+
+    /// Environment steps of the run when the checkpoint was saved.
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    /// The checkpoint folder.
+    pub fn checkpoint_path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The actor network.
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    /// Deterministic actions in `[-1, 1]` for `rows` observations (`rows x obs_dim`).
+    pub fn act_normalized(&mut self, obs: &[f64], rows: usize, out: &mut [f32]) {
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        if rows > self.rows {
+            self.ws = self.actor.workspace(rows);
+            self.rows = rows;
+            self.obs_buf = vec![0.0; rows * od];
+            self.act_buf = vec![0.0; rows * ad];
+        }
+        for (d, s) in self.obs_buf.iter_mut().zip(&obs[..rows * od]) {
+            *d = *s as f32;
+        }
+        let y = self
+            .actor
+            .forward(&self.obs_buf[..rows * od], rows, &mut self.ws);
+        crate::policy::deterministic_action(y, ad, rows, out);
+    }
+
+    /// Deterministic actions scaled to the environment's bounds, `rows x act_dim`.
+    pub fn act(&mut self, obs: &[f64], rows: usize, out: &mut [f64]) {
+        let ad = self.act_dim();
+        let mut buf = std::mem::take(&mut self.act_buf);
+        if buf.len() < rows * ad {
+            buf.resize(rows * ad, 0.0);
+        }
+        self.act_normalized(obs, rows, &mut buf[..rows * ad]);
+        crate::scale_actions(
+            &buf[..rows * ad],
+            &self.low,
+            &self.high,
+            &mut out[..rows * ad],
+        );
+        self.act_buf = buf;
+    }
+
+    /// The actor's weights by their safetensors names (`actor.fc1.weight`, ...), with shapes.
+    pub fn tensors(&self) -> Vec<(String, Vec<usize>, Vec<f32>)> {
+        self.actor
+            .tensors()
+            .into_iter()
+            .map(|(name, shape, off, len)| {
+                (name, shape, self.actor.params[off..off + len].to_vec())
+            })
+            .collect()
+    }
 }

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use sacsim_envs::{EnvKind, REACHER_DEFAULT_SUBSTEPS};
+use sacsim_envs::{EnvConfig, EnvSpec};
 
 use crate::SacError;
 
@@ -93,14 +93,13 @@ impl<'de> Deserialize<'de> for TargetEntropy {
     }
 }
 
-/// Every hyperparameter of a training run. Defaults follow Stable-Baselines3 where SB3 and
+/// Every hyperparameter of a training run (the `[sac]` table of a run config; the environment
+/// is the `[env]` table, [`RunConfig`]). Defaults follow Stable-Baselines3 where SB3 and
 /// CleanRL agree; where they differ the field says which it follows. Per-environment presets
-/// come from [`SacConfig::preset`].
+/// come from the environment's spec ([`SacConfig::preset_for`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SacConfig {
-    /// Environment to train on.
-    pub env: EnvKind,
     /// Algorithm variant. Default `sac`.
     pub variant: Variant,
     /// Seed of every random source (networks, noise, minibatches, env copies). Default 0.
@@ -169,14 +168,10 @@ pub struct SacConfig {
     pub checkpoint_interval: u64,
     /// Keep the replay buffer in checkpoints (needed for a bit-identical resume). Default true.
     pub save_replay: bool,
-    /// Reacher solver substeps per 0.02 s step. Default 6.
-    pub reacher_substeps: usize,
 }
 
-/// Reward scale of the `sac-v` preset on Pendulum.
-pub const SAC_V_REWARD_SCALE_PENDULUM: f64 = 5.0;
-/// Reward scale of the `sac-v` preset on Reacher.
-pub const SAC_V_REWARD_SCALE_REACHER: f64 = 20.0;
+/// Keys of the first release's flat config that belonged to the environment.
+const OLD_ENV_KEYS: [&str; 2] = ["env", "reacher_substeps"];
 
 /// The variant named by `variant=...` among `KEY=VALUE` overrides, if any (the preset depends
 /// on it, so it is read before the others are applied).
@@ -204,45 +199,10 @@ fn current_key(key: &str) -> &str {
         .map_or(key, |(_, new)| new)
 }
 
-impl SacConfig {
-    /// The preset for an environment.
-    ///
-    /// - Pendulum: 128x128 networks, learning rates 1e-3, 2,000 random steps, 20,000 steps in
-    ///   all (SB3 zoo uses 256x256, lr 1e-3, 20,000 steps).
-    /// - Reacher: 128x128 networks, learning rates 1e-3, 1,000 random steps, 200,000 steps
-    ///   (256x256 with 3e-4 learned no better in 200,000 steps, at four times the cost).
-    pub fn preset(env: EnvKind) -> Self {
-        Self::preset_for(env, Variant::Sac)
-    }
-
-    /// The preset for an environment and a variant. `sac` is [`SacConfig::preset`]. `sac-v`
-    /// follows the original value-network formulation (Haarnoja et al. 2018a and the reference
-    /// code the project follows): a fixed temperature `alpha = 1` (`autotune = false`) with the
-    /// reward scale setting the balance of reward and entropy instead, and target-network
-    /// Polyak coefficient `tau = 0.01`; networks, learning rates and budgets are the env's
-    /// `sac` preset. Reward scale: Pendulum 5, Reacher 20. `--set autotune=true` learns the
-    /// temperature instead.
-    pub fn preset_for(env: EnvKind, variant: Variant) -> Self {
-        let sac = Self::preset_sac(env);
-        match variant {
-            Variant::Sac => sac,
-            Variant::SacV => SacConfig {
-                variant,
-                autotune: false,
-                alpha: 1.0,
-                tau: 0.01,
-                reward_scale: match env {
-                    EnvKind::Pendulum => SAC_V_REWARD_SCALE_PENDULUM,
-                    EnvKind::Reacher => SAC_V_REWARD_SCALE_REACHER,
-                },
-                ..sac
-            },
-        }
-    }
-
-    fn preset_sac(env: EnvKind) -> Self {
-        let base = SacConfig {
-            env,
+impl Default for SacConfig {
+    /// The defaults before any environment's preset: SB3's where SB3 and CleanRL agree.
+    fn default() -> Self {
+        SacConfig {
             variant: Variant::Sac,
             seed: 0,
             total_steps: 1_000_000,
@@ -273,32 +233,42 @@ impl SacConfig {
             log_interval: 1_000,
             checkpoint_interval: 10_000,
             save_replay: true,
-            reacher_substeps: REACHER_DEFAULT_SUBSTEPS,
-        };
-        match env {
-            EnvKind::Pendulum => SacConfig {
-                total_steps: 20_000,
-                learning_starts: 2_000,
-                hidden: vec![128, 128],
-                actor_lr: 1e-3,
-                critic_lr: 1e-3,
-                alpha_lr: 1e-3,
-                eval_interval: 1_000,
-                log_interval: 500,
-                checkpoint_interval: 5_000,
-                ..base
-            },
-            EnvKind::Reacher => SacConfig {
-                total_steps: 200_000,
-                learning_starts: 1_000,
-                hidden: vec![128, 128],
-                actor_lr: 1e-3,
-                critic_lr: 1e-3,
-                alpha_lr: 1e-3,
-                eval_interval: 10_000,
-                ..base
-            },
         }
+    }
+}
+
+impl SacConfig {
+    /// [`SacConfig::preset_for`] the registered env `id` with its default parameters.
+    pub fn preset_of(id: &str, variant: Variant) -> Result<Self, SacError> {
+        Self::preset_for(&sacsim_envs::spec(id, &Default::default())?, variant)
+    }
+
+    /// The preset of an environment and a variant: the defaults with the spec's `preset` keys
+    /// over them (e.g. Pendulum: 128x128 networks, learning rates 1e-3, 2,000 random steps,
+    /// 20,000 steps in all; Reacher: the same networks and rates, 1,000 random steps, 200,000
+    /// steps).
+    ///
+    /// `sac-v` follows the original value-network formulation (Haarnoja et al. 2018a and the
+    /// reference code the project follows): a fixed temperature `alpha = 1` (`autotune =
+    /// false`) with the spec's `sac_v_reward_scale` setting the balance of reward and entropy
+    /// instead (Pendulum 5, Reacher 20), and target-network Polyak coefficient `tau = 0.01`;
+    /// networks, learning rates and budgets are the env's `sac` preset. `--set autotune=true`
+    /// learns the temperature instead.
+    pub fn preset_for(spec: &EnvSpec, variant: Variant) -> Result<Self, SacError> {
+        let mut sac = SacConfig::default();
+        let source = format!("the preset of env '{}'", spec.id);
+        sac.merge_table(spec.preset.clone(), &source)?;
+        Ok(match variant {
+            Variant::Sac => SacConfig { variant, ..sac },
+            Variant::SacV => SacConfig {
+                variant,
+                autotune: false,
+                alpha: 1.0,
+                tau: 0.01,
+                reward_scale: spec.sac_v_reward_scale,
+                ..sac
+            },
+        })
     }
 
     /// Applies one `key=value` override, parsing the value as the key's type.
@@ -367,6 +337,11 @@ impl SacConfig {
             key: source.to_string(),
             message: e.to_string(),
         })?;
+        self.merge_table(overrides, source)
+    }
+
+    /// Puts the keys of `overrides` over this config.
+    pub fn merge_table(&mut self, overrides: toml::Table, source: &str) -> Result<(), SacError> {
         let mut table = toml::Value::try_from(&*self).map_err(|e| SacError::Config {
             key: source.to_string(),
             message: e.to_string(),
@@ -502,9 +477,178 @@ impl SacConfig {
         if self.log_interval == 0 {
             return bad("log_interval", "is 0: expected at least 1".into());
         }
-        if self.reacher_substeps == 0 {
-            return bad("reacher_substeps", "is 0: expected at least 1".into());
-        }
         Ok(())
+    }
+}
+
+/// A run's whole config: the environment (`[env]`) and the algorithm (`[sac]`), as a run
+/// folder's `config.toml` holds them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// The environment and its parameters.
+    pub env: EnvConfig,
+    /// The algorithm's hyperparameters.
+    pub sac: SacConfig,
+}
+
+impl RunConfig {
+    /// The preset of registered env `env` for `variant`.
+    pub fn preset(env: EnvConfig, variant: Variant) -> Result<Self, SacError> {
+        let spec = env.spec()?;
+        Ok(RunConfig {
+            sac: SacConfig::preset_for(&spec, variant)?,
+            env,
+        })
+    }
+
+    /// The config as TOML: an `[env]` table and a `[sac]` table, every value written out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("config serialises")
+    }
+
+    /// Reads a run config: the `[env]` and `[sac]` tables, or the first release's flat format
+    /// (every key at the top, `env = "pendulum"` among them), which is converted. `source`
+    /// names the text in errors.
+    pub fn from_toml(text: &str, source: &str) -> Result<Self, SacError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| SacError::Config {
+            key: source.to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_table(table, source)
+    }
+
+    /// [`RunConfig::from_toml`] on a parsed table.
+    pub fn from_table(mut table: toml::Table, source: &str) -> Result<Self, SacError> {
+        let bad = |key: &str, message: String| SacError::Config {
+            key: key.to_string(),
+            message: format!("{source}: {message}"),
+        };
+        let (env, sac_table) = match table.get("env") {
+            Some(toml::Value::Table(_)) => {
+                let Some(toml::Value::Table(env)) = table.remove("env") else {
+                    unreachable!("checked above")
+                };
+                let sac = match table.remove("sac") {
+                    Some(toml::Value::Table(t)) => t,
+                    None => toml::Table::new(),
+                    Some(other) => {
+                        return Err(bad("sac", format!("is {other}: expected a [sac] table")));
+                    }
+                };
+                if let Some(k) = table.keys().next() {
+                    return Err(bad(
+                        k,
+                        "unknown top-level key: a run config has an [env] and a [sac] table".into(),
+                    ));
+                }
+                (EnvConfig::from_table(&env, source)?, sac)
+            }
+            Some(toml::Value::String(id)) => {
+                // The first release's flat format.
+                let mut env = EnvConfig::id(id.clone());
+                if let Some(v) = table.get("reacher_substeps") {
+                    env.params.insert("substeps".into(), v.clone());
+                }
+                for k in OLD_ENV_KEYS {
+                    table.remove(k);
+                }
+                (env, table)
+            }
+            Some(other) => return Err(bad("env", format!("is {other}: expected an [env] table"))),
+            None => {
+                return Err(bad(
+                    "env",
+                    "missing: expected an [env] table with the env's id".into(),
+                ));
+            }
+        };
+        let mut sac = SacConfig::default();
+        sac.merge_table(sac_table, source)?;
+        Ok(RunConfig { env, sac })
+    }
+
+    /// Puts a config file over this one: its `[env]` table replaces the env (the caller picks
+    /// the preset from it first), its `[sac]` keys, or flat keys as in the first release,
+    /// replace those of `sac`.
+    pub fn merge_toml(&mut self, text: &str, source: &str) -> Result<(), SacError> {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| SacError::Config {
+            key: source.to_string(),
+            message: e.to_string(),
+        })?;
+        match table.remove("env") {
+            Some(toml::Value::Table(env)) => self.env = EnvConfig::from_table(&env, source)?,
+            Some(toml::Value::String(id)) => {
+                let mut env = EnvConfig::id(id);
+                if let Some(v) = table.get("reacher_substeps") {
+                    env.params.insert("substeps".into(), v.clone());
+                }
+                self.env = env;
+            }
+            Some(other) => {
+                return Err(SacError::Config {
+                    key: "env".into(),
+                    message: format!("{source}: is {other}: expected an [env] table"),
+                });
+            }
+            None => {}
+        }
+        table.remove("reacher_substeps");
+        let sac = match table.remove("sac") {
+            Some(toml::Value::Table(t)) => {
+                if let Some(k) = table.keys().next() {
+                    return Err(SacError::Config {
+                        key: k.clone(),
+                        message: format!("{source}: a key outside [env] and [sac]"),
+                    });
+                }
+                t
+            }
+            Some(other) => {
+                return Err(SacError::Config {
+                    key: "sac".into(),
+                    message: format!("{source}: is {other}: expected a [sac] table"),
+                });
+            }
+            None => table,
+        };
+        self.sac.merge_table(sac, source)
+    }
+
+    /// The env and the variant a config file names, if it names them (they pick the preset).
+    pub fn file_choices(
+        text: &str,
+        source: &str,
+    ) -> Result<(Option<EnvConfig>, Option<Variant>), SacError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| SacError::Config {
+            key: source.to_string(),
+            message: e.to_string(),
+        })?;
+        let env = match table.get("env") {
+            Some(toml::Value::Table(env)) => Some(EnvConfig::from_table(env, source)?),
+            Some(toml::Value::String(id)) => {
+                let mut env = EnvConfig::id(id.clone());
+                if let Some(v) = table.get("reacher_substeps") {
+                    env.params.insert("substeps".into(), v.clone());
+                }
+                Some(env)
+            }
+            _ => None,
+        };
+        let sac = match table.get("sac") {
+            Some(toml::Value::Table(t)) => t,
+            _ => &table,
+        };
+        let variant = match sac.get("variant") {
+            Some(v) => Some(
+                v.as_str()
+                    .ok_or_else(|| SacError::Config {
+                        key: "variant".into(),
+                        message: format!("{source}: expected \"sac\" or \"sac-v\""),
+                    })?
+                    .parse::<Variant>()?,
+            ),
+            None => None,
+        };
+        Ok((env, variant))
     }
 }

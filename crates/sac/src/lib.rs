@@ -32,17 +32,16 @@ mod trainer;
 
 pub use adam::{Adam, AdamConfig};
 pub use agent::{Agent, UpdateStats};
-pub use checkpoint::{CheckpointInfo, latest_checkpoint, list_checkpoints};
-pub use config::{
-    SAC_V_REWARD_SCALE_PENDULUM, SAC_V_REWARD_SCALE_REACHER, SacConfig, TargetEntropy, Variant,
-    variant_override,
+pub use checkpoint::{
+    CheckpointInfo, Policy, find_checkpoint, latest_checkpoint, list_checkpoints,
 };
+pub use config::{RunConfig, SacConfig, TargetEntropy, Variant, variant_override};
 pub use error::SacError;
 pub use gemm::{gemm_gflops, inside_gemm};
 pub use mlp::{LinearShape, Mlp, MlpWorkspace};
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use sacsim_envs::SimRng;
 pub use trainer::{
-    Callback, EnvFactory, EvalResult, LogRow, Trainer, evaluate_policy, make_config_envs,
-    scale_actions,
+    Callback, EnvFactory, EvalResult, LogRow, Trainer, evaluate_policy, evaluate_with,
+    make_config_envs, scale_actions,
 };

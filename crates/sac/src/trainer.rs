@@ -4,9 +4,11 @@ use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::Instant;
 
-use sacsim_envs::{Env, EnvOptions, ReacherOptions, VecEnv, WorkerPool, derive_seed, make_envs};
+use sacsim_envs::{Env, EnvConfig, VecEnv, WorkerPool, derive_seed};
 
-use crate::{Agent, Batch, ReplayBuffer, SacConfig, SacError, TargetEntropy, UpdateStats};
+use crate::{
+    Agent, Batch, ReplayBuffer, RunConfig, SacConfig, SacError, TargetEntropy, UpdateStats,
+};
 
 /// Builds one environment copy (time limit included).
 pub type EnvFactory = dyn Fn() -> Result<Box<dyn Env>, sacsim_envs::EnvError>;
@@ -61,9 +63,30 @@ pub struct EvalResult {
     pub term_names: Vec<String>,
     /// Per episode, the sum of each reward term.
     pub term_sums: Vec<Vec<f64>>,
+    /// Per episode, each reward term of its last step (e.g. `-reward_dist` is the final distance).
+    pub final_terms: Vec<Vec<f64>>,
+    /// Per episode, `is_success` of its final state (`None` for tasks without one).
+    pub successes: Option<Vec<bool>>,
 }
 
 impl EvalResult {
+    /// Fraction of episodes whose final state met the task's goal, if the task has a success
+    /// criterion.
+    pub fn success_rate(&self) -> Option<f64> {
+        self.successes
+            .as_ref()
+            .map(|s| s.iter().filter(|x| **x).count() as f64 / s.len().max(1) as f64)
+    }
+
+    /// Mean over episodes of a reward term at the last step.
+    pub fn final_term_mean(&self, name: &str) -> Option<f64> {
+        let k = self.term_names.iter().position(|n| n == name)?;
+        Some(
+            self.final_terms.iter().map(|t| t[k]).sum::<f64>()
+                / self.final_terms.len().max(1) as f64,
+        )
+    }
+
     /// Mean return.
     pub fn mean(&self) -> f64 {
         self.returns.iter().sum::<f64>() / self.returns.len().max(1) as f64
@@ -201,6 +224,8 @@ fn crossed(before: u64, after: u64, interval: u64) -> bool {
 /// decides when to save checkpoints ([`Trainer::save_checkpoint`]).
 pub struct Trainer {
     pub(crate) config: SacConfig,
+    /// The registry's env config, when the trainer was built from one (else a factory's env).
+    pub(crate) env: Option<EnvConfig>,
     pub(crate) agent: Agent,
     pub(crate) buffer: ReplayBuffer,
     pub(crate) venv: VecEnv,
@@ -216,14 +241,14 @@ pub struct Trainer {
     obs_prev: Vec<f64>,
     action_norm: Vec<f32>,
     action_env: Vec<f64>,
-    low: Vec<f64>,
-    high: Vec<f64>,
+    pub(crate) low: Vec<f64>,
+    pub(crate) high: Vec<f64>,
 }
 
 impl std::fmt::Debug for Trainer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Trainer")
-            .field("env", &self.config.env)
+            .field("env", &self.env)
             .field("env_steps", &self.env_steps)
             .field("agent", &self.agent)
             .finish()
@@ -231,15 +256,13 @@ impl std::fmt::Debug for Trainer {
 }
 
 impl Trainer {
-    /// A trainer on the config's built-in environment, using `threads` threads.
-    pub fn new(config: SacConfig, threads: usize) -> Result<Self, SacError> {
-        let options = EnvOptions {
-            reacher: ReacherOptions::with_substeps(config.reacher_substeps),
-        };
-        let kind = config.env;
-        Self::with_factory(config, threads, &move || {
-            sacsim_envs::make_env(kind, &options)
-        })
+    /// A trainer on the run config's environment (from the registry or an env spec file),
+    /// using `threads` threads.
+    pub fn new(config: RunConfig, threads: usize) -> Result<Self, SacError> {
+        let spec = config.env.spec()?;
+        let mut t = Self::with_factory(config.sac, threads, &move || spec.make())?;
+        t.env = Some(config.env);
+        Ok(t)
     }
 
     /// A trainer on environments from `factory` (e.g. a custom or toy environment).
@@ -268,6 +291,7 @@ impl Trainer {
         let agent = Agent::new(&config, od, ad, pool);
         let n = config.num_envs;
         Ok(Trainer {
+            env: None,
             buffer: ReplayBuffer::new(config.buffer_size, od, ad),
             batch: Batch::new(config.batch_size, od, ad),
             agent,
@@ -291,6 +315,19 @@ impl Trainer {
     /// The config.
     pub fn config(&self) -> &SacConfig {
         &self.config
+    }
+
+    /// The environment's config, if the trainer was built from one ([`Trainer::new`]).
+    pub fn env_config(&self) -> Option<&EnvConfig> {
+        self.env.as_ref()
+    }
+
+    /// The whole run config, if the trainer was built from one.
+    pub fn run_config(&self) -> Option<RunConfig> {
+        self.env.clone().map(|env| RunConfig {
+            env,
+            sac: self.config.clone(),
+        })
     }
 
     /// Sets the step budget (e.g. to extend a resumed run).
@@ -541,6 +578,32 @@ pub fn evaluate_policy(
     low: &[f64],
     high: &[f64],
 ) -> Result<EvalResult, SacError> {
+    let updates = agent.updates();
+    evaluate_with(
+        &mut |obs, rows, out| agent.act(obs, rows, true, out),
+        venv,
+        episodes,
+        seed,
+        step,
+        updates,
+        low,
+        high,
+    )
+}
+
+/// [`evaluate_policy`] with any deterministic actor: `act(obs, rows, actions)` writes actions in
+/// `[-1, 1]` (e.g. a loaded [`crate::Policy`]). `updates` names the policy in a divergence error.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_with(
+    act: &mut dyn FnMut(&[f64], usize, &mut [f32]),
+    venv: &mut VecEnv,
+    episodes: usize,
+    seed: u64,
+    step: u64,
+    updates: u64,
+    low: &[f64],
+    high: &[f64],
+) -> Result<EvalResult, SacError> {
     let n = venv.num_envs();
     let ad = venv.act_dim();
     let term_names: Vec<String> = venv
@@ -555,14 +618,16 @@ pub fn evaluate_policy(
     let mut returns = vec![0.0; n];
     let mut lengths = vec![0usize; n];
     let mut terms = vec![vec![0.0; nt]; n];
+    let mut final_terms = vec![vec![0.0; nt]; n];
+    let mut successes: Vec<Option<bool>> = vec![None; n];
     let mut action = vec![0.0f32; n * ad];
     let mut env_action = vec![0.0f64; n * ad];
     while done.iter().take(episodes).any(|d| !d) {
-        agent.act(venv.obs(), n, true, &mut action);
+        act(venv.obs(), n, &mut action);
         if action.iter().any(|a| !a.is_finite()) {
             return Err(SacError::Diverged {
                 step,
-                update: agent.updates(),
+                update: updates,
                 quantity: "policy action (evaluation)".into(),
             });
         }
@@ -582,6 +647,8 @@ pub fn evaluate_policy(
             }
             if venv.terminated()[i] || venv.truncated()[i] {
                 done[i] = true;
+                final_terms[i].copy_from_slice(&venv.reward_terms()[i * nt..(i + 1) * nt]);
+                successes[i] = venv.success()[i];
             }
         }
     }
@@ -592,16 +659,15 @@ pub fn evaluate_policy(
         lengths: lengths[..k].to_vec(),
         term_names,
         term_sums: terms[..k].to_vec(),
+        final_terms: final_terms[..k].to_vec(),
+        successes: successes[..k]
+            .iter()
+            .copied()
+            .collect::<Option<Vec<bool>>>(),
     })
 }
 
-/// Builds the built-in environments of a config (for evaluation outside a trainer).
-pub fn make_config_envs(
-    config: &SacConfig,
-    num_envs: usize,
-) -> Result<Vec<Box<dyn Env>>, SacError> {
-    let options = EnvOptions {
-        reacher: ReacherOptions::with_substeps(config.reacher_substeps),
-    };
-    Ok(make_envs(config.env, &options, num_envs)?)
+/// Builds `num_envs` copies of an env config's environment (for evaluation outside a trainer).
+pub fn make_config_envs(env: &EnvConfig, num_envs: usize) -> Result<Vec<Box<dyn Env>>, SacError> {
+    Ok(env.spec()?.make_many(num_envs)?)
 }

@@ -299,7 +299,7 @@ fn bad_config_values_name_the_key() {
     c.set("variant", "sac-v").unwrap();
     assert_eq!(c.variant, Variant::SacV);
     // Every value round-trips through the TOML the run folder keeps.
-    let mut back = SacConfig::preset(sacsim_envs::EnvKind::Reacher);
+    let mut back = SacConfig::preset_of("reacher", Variant::Sac).unwrap();
     back.merge_toml(&c.to_toml(), "config.toml").unwrap();
     assert_eq!(back, c);
 }

@@ -7,7 +7,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use sacsim_envs::{EnvKind, WorkerPool};
+use sacsim_envs::WorkerPool;
 use sacsim_sac::{Agent, Batch, SacConfig, Variant};
 
 struct Counting;
@@ -44,7 +44,7 @@ static GLOBAL: Counting = Counting;
 fn update_allocates_nothing_after_warm_up() {
     for variant in [Variant::Sac, Variant::SacV] {
         for threads in [1, 2] {
-            let mut c = SacConfig::preset(EnvKind::Reacher);
+            let mut c = SacConfig::preset_of("reacher", sacsim_sac::Variant::Sac).unwrap();
             c.variant = variant;
             c.hidden = vec![64, 64];
             c.batch_size = 128;

@@ -4,8 +4,8 @@
 
 use std::ops::ControlFlow;
 
-use sacsim_envs::EnvKind;
-use sacsim_sac::{Callback, EvalResult, SacConfig, Trainer, Variant};
+use sacsim_envs::EnvConfig;
+use sacsim_sac::{Callback, EvalResult, RunConfig, SacConfig, Trainer, Variant};
 
 struct Evals(Vec<(u64, f64)>);
 
@@ -18,12 +18,12 @@ impl Callback for Evals {
 
 #[test]
 fn pendulum_preset_solves_pendulum() {
-    solves(SacConfig::preset(EnvKind::Pendulum));
+    solves(SacConfig::preset_of("pendulum", Variant::Sac).unwrap());
 }
 
 #[test]
 fn pendulum_sac_v_preset_solves_pendulum() {
-    let config = SacConfig::preset_for(EnvKind::Pendulum, Variant::SacV);
+    let config = SacConfig::preset_of("pendulum", Variant::SacV).unwrap();
     assert!(!config.autotune && config.reward_scale > 1.0);
     solves(config);
 }
@@ -32,7 +32,14 @@ fn solves(config: SacConfig) {
     assert_eq!(config.seed, 0);
     assert_eq!(config.eval_episodes, 10);
     let budget = config.total_steps;
-    let mut trainer = Trainer::new(config, 2).unwrap();
+    let mut trainer = Trainer::new(
+        RunConfig {
+            env: EnvConfig::id("pendulum"),
+            sac: config,
+        },
+        2,
+    )
+    .unwrap();
     let mut evals = Evals(Vec::new());
     trainer.run(u64::MAX, &mut evals).unwrap();
     assert_eq!(trainer.env_steps(), budget);

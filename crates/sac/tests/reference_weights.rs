@@ -11,7 +11,7 @@
 
 use std::sync::Arc;
 
-use sacsim_envs::{EnvKind, WorkerPool};
+use sacsim_envs::WorkerPool;
 use sacsim_sac::{Agent, Batch, SacConfig};
 
 /// Recorded with AVX-512 GEMM kernels.
@@ -20,7 +20,7 @@ const AVX512: u64 = 0xda82_501b_5d65_e70c;
 const AVX2: u64 = 0xf086_975c_ef30_eff3;
 
 fn weights_hash(threads: usize) -> u64 {
-    let mut config = SacConfig::preset(EnvKind::Reacher);
+    let mut config = SacConfig::preset_of("reacher", sacsim_sac::Variant::Sac).unwrap();
     config.hidden = vec![256, 256];
     config.batch_size = 256;
     let mut agent = Agent::new(&config, 10, 2, Arc::new(WorkerPool::new(threads)));

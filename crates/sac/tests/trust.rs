@@ -14,7 +14,8 @@ use std::path::{Path, PathBuf};
 
 use common::*;
 use sacsim_envs::{
-    BoxSpace, Env, EnvError, EnvKind, EnvSnapshot, StepInfo, TimeLimit, WorkerPool, validate_action,
+    BoxSpace, Env, EnvConfig, EnvError, EnvSnapshot, StepInfo, TimeLimit, WorkerPool,
+    validate_action,
 };
 use sacsim_sac::*;
 
@@ -68,8 +69,8 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 
 /// A small config of a built-in env: fractional update ratio, a replay buffer that wraps
 /// before the split points, evaluations and log rows that fall between them.
-fn small_builtin(env: EnvKind, variant: Variant) -> SacConfig {
-    let mut c = SacConfig::preset_for(env, variant);
+fn small_builtin(env: &str, variant: Variant) -> SacConfig {
+    let mut c = SacConfig::preset_of(env, variant).unwrap();
     c.hidden = vec![16, 16];
     c.batch_size = 32;
     c.buffer_size = 120;
@@ -91,12 +92,16 @@ fn small_builtin(env: EnvKind, variant: Variant) -> SacConfig {
 /// of 50), after the buffer wrapped.
 #[test]
 fn resume_is_byte_identical_for_both_envs_and_variants() {
-    for env in [EnvKind::Pendulum, EnvKind::Reacher] {
+    for env in ["pendulum", "reacher"] {
         for variant in [Variant::Sac, Variant::SacV] {
             let c = small_builtin(env, variant);
-            let label = format!("{}-{}", env.name(), variant.name());
+            let run = |sac: &SacConfig| RunConfig {
+                env: EnvConfig::id(env),
+                sac: sac.clone(),
+            };
+            let label = format!("{env}-{}", variant.name());
             let straight_dir = tempdir(&format!("straight-{label}"));
-            let mut straight = Trainer::new(c.clone(), 2).unwrap();
+            let mut straight = Trainer::new(run(&c), 2).unwrap();
             let mut straight_rows = Rows::default();
             straight.run(u64::MAX, &mut straight_rows).unwrap();
             let want = files(&straight.save_checkpoint(&straight_dir).unwrap());
@@ -106,7 +111,7 @@ fn resume_is_byte_identical_for_both_envs_and_variants() {
             );
             for split in 151..=160 {
                 let dir = tempdir(&format!("split-{label}-{split}"));
-                let mut first = Trainer::new(c.clone(), 2).unwrap();
+                let mut first = Trainer::new(run(&c), 2).unwrap();
                 let mut rows = Rows::default();
                 first.run(split, &mut rows).unwrap();
                 assert_eq!(first.env_steps(), split);
@@ -371,6 +376,7 @@ impl Env for Terminating {
             reward: 1.0,
             terminated: self.t == 5,
             truncated: false,
+            success: None,
         })
     }
     fn snapshot(&self) -> EnvSnapshot {
@@ -643,6 +649,7 @@ fn target_entropy_defaults_to_minus_the_action_dimension() {
                 reward: terms[0],
                 terminated: false,
                 truncated: false,
+                success: None,
             })
         }
         fn snapshot(&self) -> EnvSnapshot {
@@ -683,9 +690,11 @@ fn target_entropy_defaults_to_minus_the_action_dimension() {
     let e = d.set("target_entropy", "lots").unwrap_err().to_string();
     assert!(e.contains("target_entropy") && e.contains("auto"), "{e}");
     // The presets of both built-in envs default to auto.
-    for env in [EnvKind::Pendulum, EnvKind::Reacher] {
+    for env in ["pendulum", "reacher"] {
         assert_eq!(
-            SacConfig::preset(env).target_entropy,
+            SacConfig::preset_of(env, Variant::Sac)
+                .unwrap()
+                .target_entropy,
             TargetEntropy::Auto,
             "{env}"
         );
@@ -728,14 +737,14 @@ fn scale_actions_maps_to_asymmetric_bounds() {
 /// own tau; the `sac` preset learns the temperature.
 #[test]
 fn sac_v_preset_is_the_original_formulation() {
-    for env in [EnvKind::Pendulum, EnvKind::Reacher] {
-        let v = SacConfig::preset_for(env, Variant::SacV);
+    for env in ["pendulum", "reacher"] {
+        let v = SacConfig::preset_of(env, Variant::SacV).unwrap();
         assert_eq!(v.variant, Variant::SacV);
         assert!(!v.autotune);
         assert_eq!(v.alpha, 1.0);
         assert_eq!(v.tau, 0.01);
         assert!(v.reward_scale > 1.0);
-        let s = SacConfig::preset_for(env, Variant::Sac);
+        let s = SacConfig::preset_of(env, Variant::Sac).unwrap();
         assert!(s.autotune && s.reward_scale == 1.0 && s.tau == 0.005);
     }
     assert_eq!(

@@ -182,6 +182,10 @@ pub struct JointInfo {
     pub lower: f64,
     /// Upper position limit; `+inf` when unlimited.
     pub upper: f64,
+    /// Effort limit from `<limit effort>` (N m or N); `None` when absent or not positive.
+    pub effort: Option<f64>,
+    /// Velocity limit from `<limit velocity>` (rad/s or m/s); `None` when absent or not positive.
+    pub velocity: Option<f64>,
     /// Viscous damping from `<dynamics damping>` (N m s/rad); 0 unless declared.
     pub damping: f64,
     /// Reflected rotor inertia from the `<sacsim:armature value>` extension (kg m^2); 0 unless declared.
@@ -601,12 +605,34 @@ fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
     Ok(extras)
 }
 
-fn resolve_mesh(filename: &str, base_dir: &Path) -> PathBuf {
-    let stripped = filename
-        .strip_prefix("package://")
-        .map(|rest| rest.split_once('/').map_or(rest, |(_, p)| p))
-        .or_else(|| filename.strip_prefix("file://"))
-        .unwrap_or(filename);
+/// Resolves a file named in a robot file: a plain path (relative to `base_dir`), `file://PATH`,
+/// or `package://NAME/REST`. A package path is searched, in order, in every folder of
+/// `SACSIM_PACKAGE_PATH` and then `ROS_PACKAGE_PATH` (colon-separated) as `DIR/NAME/REST`, then
+/// up from `base_dir`: each ancestor `A` as `A/NAME/REST`, or as `A/REST` when `A` is itself
+/// named `NAME`; the first existing file wins, else `base_dir/REST`.
+pub fn resolve_resource(filename: &str, base_dir: &Path) -> PathBuf {
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let (package, inner) = rest.split_once('/').unwrap_or((rest, ""));
+        let mut candidates: Vec<PathBuf> = Vec::new();
+        for var in ["SACSIM_PACKAGE_PATH", "ROS_PACKAGE_PATH"] {
+            if let Some(paths) = std::env::var_os(var) {
+                for dir in std::env::split_paths(&paths) {
+                    candidates.push(dir.join(package).join(inner));
+                }
+            }
+        }
+        for a in base_dir.ancestors() {
+            candidates.push(a.join(package).join(inner));
+            if a.file_name().is_some_and(|n| n == package) {
+                candidates.push(a.join(inner));
+            }
+        }
+        return candidates
+            .into_iter()
+            .find(|c| c.is_file())
+            .unwrap_or_else(|| base_dir.join(inner));
+    }
+    let stripped = filename.strip_prefix("file://").unwrap_or(filename);
     let p = Path::new(stripped);
     if p.is_absolute() {
         p.to_path_buf()
@@ -733,10 +759,24 @@ fn build(
                 },
                 urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius: *radius },
                 urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
-                    path: resolve_mesh(filename, base_dir),
+                    path: resolve_resource(filename, base_dir),
                     scale: scale.map_or([1.0; 3], |s| s.0),
                 },
             };
+            if let Geometry::Mesh { path: mesh, .. } = &geometry
+                && !mesh.is_file()
+            {
+                warnings.push(format!(
+                    "link '{}': mesh '{}' not found (looked for {}): this visual is not drawn",
+                    l.name,
+                    match &v.geometry {
+                        urdf_rs::Geometry::Mesh { filename, .. } => filename.as_str(),
+                        _ => "",
+                    },
+                    mesh.display()
+                ));
+                continue;
+            }
             visuals.push(Visual {
                 geometry,
                 origin: Transform::from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
@@ -847,6 +887,8 @@ fn build(
             origin: Transform::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
             lower,
             upper,
+            effort: (has_limit && j.limit.effort > 0.0).then_some(j.limit.effort),
+            velocity: (has_limit && j.limit.velocity > 0.0).then_some(j.limit.velocity),
             damping,
             armature: extras.armature.get(&j.name).copied().unwrap_or(0.0),
             gear,

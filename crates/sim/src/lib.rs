@@ -36,6 +36,7 @@ mod simulation;
 
 pub use description::{
     Geometry, JointInfo, JointKind, LinkInfo, RobotDescription, SoftLimit, Transform, Visual,
+    resolve_resource,
 };
 pub use error::{SimError, UrdfError};
-pub use simulation::{SimParameters, Simulation};
+pub use simulation::{PositionServo, SimParameters, Simulation};

@@ -50,6 +50,21 @@ struct DofSlot {
     damping: Real,
     /// A MuJoCo-style soft limit, with the joint's effective inertia `1 / (M^-1)_jj`.
     soft: Option<(SoftLimit, f64)>,
+    /// Whether the joint is position-controlled by rapier's implicit PD motor.
+    motor: bool,
+}
+
+/// Gains of a joint's position servo: rapier's implicit, force-based PD joint motor, the
+/// generalized force `stiffness (target - q) - damping qd` capped at `max_force`, solved with the
+/// joint's constraints at every substep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionServo {
+    /// N m/rad (or N/m).
+    pub stiffness: f64,
+    /// N m s/rad (or N s/m).
+    pub damping: f64,
+    /// Force cap (N m or N); `f64::INFINITY` for none.
+    pub max_force: f64,
 }
 
 /// What a soft limit does during one segment of a step: the one-sided spring's stiffness and
@@ -264,6 +279,7 @@ impl Simulation {
                     limits: [joint.lower, joint.upper],
                     damping: joint.damping as Real,
                     soft: joint.soft_limit.map(|s| (s, 0.0)),
+                    motor: false,
                 });
             }
             let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
@@ -596,6 +612,99 @@ impl Simulation {
                 self.world.bodies[s.parent].add_torque(-axis * effort, false);
             }
         }
+    }
+
+    /// Puts joint `dof` under position control with `servo` (its target starts at 0; set it
+    /// with [`Self::set_position_targets`]), or back to pure torque control with `None`.
+    pub fn set_position_servo(
+        &mut self,
+        dof: usize,
+        servo: Option<PositionServo>,
+    ) -> Result<(), SimError> {
+        if dof >= self.dof() {
+            return Err(SimError::WrongLength {
+                what: "servo joint index",
+                expected: self.dof(),
+                got: dof + 1,
+            });
+        }
+        if let Some(s) = servo
+            && !(s.stiffness >= 0.0
+                && s.damping >= 0.0
+                && s.max_force > 0.0
+                && s.stiffness.is_finite()
+                && s.damping.is_finite()
+                && !s.max_force.is_nan())
+        {
+            return Err(SimError::BadParameter {
+                field: "position servo",
+                value: s.stiffness,
+                expected: "finite stiffness and damping >= 0 and a max force > 0",
+            });
+        }
+        let Some(h) = self.multibody else {
+            return Ok(());
+        };
+        let slot = &mut self.slots[dof];
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        let axis = if slot.prismatic {
+            JointAxis::LinX
+        } else {
+            JointAxis::AngX
+        };
+        let link = mb.link_mut(slot.link).expect("link of this multibody");
+        let data = &mut link.joint.data;
+        match servo {
+            Some(s) => {
+                data.set_motor_model(axis, MotorModel::ForceBased);
+                data.set_motor(axis, 0.0, 0.0, s.stiffness as Real, s.damping as Real);
+                data.set_motor_max_force(
+                    axis,
+                    if s.max_force.is_finite() {
+                        s.max_force as Real
+                    } else {
+                        Real::MAX
+                    },
+                );
+                slot.motor = true;
+            }
+            None => {
+                data.motor_axes.remove(axis.into());
+                slot.motor = false;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets the position targets of the servoed joints (one value per DoF; entries of joints
+    /// without a servo are ignored). Targets hold until changed.
+    pub fn set_position_targets(&mut self, targets: &[f64]) -> Result<(), SimError> {
+        self.check("position targets", targets)?;
+        let Some(h) = self.multibody else {
+            return Ok(());
+        };
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        for (s, &t) in self.slots.iter().zip(targets) {
+            if !s.motor {
+                continue;
+            }
+            let i = if s.prismatic {
+                JointAxis::LinX
+            } else {
+                JointAxis::AngX
+            } as usize;
+            let link = mb.link_mut(s.link).expect("link of this multibody");
+            link.joint.data.motors[i].target_pos = t as Real;
+        }
+        Ok(())
     }
 
     /// World pose of link `index` (file order).

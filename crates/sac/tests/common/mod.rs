@@ -76,6 +76,7 @@ impl Env for PointEnv {
             reward: terms[0],
             terminated: false,
             truncated: false,
+            success: None,
         })
     }
     fn snapshot(&self) -> EnvSnapshot {
@@ -101,7 +102,7 @@ pub fn point_factory(reward_scale: f64) -> impl Fn() -> Result<Box<dyn Env>, Env
 
 /// A small, fast config for the point env.
 pub fn point_config() -> sacsim_sac::SacConfig {
-    let mut c = sacsim_sac::SacConfig::preset(sacsim_envs::EnvKind::Pendulum);
+    let mut c = sacsim_sac::SacConfig::preset_of("pendulum", sacsim_sac::Variant::Sac).unwrap();
     c.hidden = vec![32, 32];
     c.batch_size = 64;
     c.total_steps = 3_000;

@@ -1,0 +1,258 @@
+//! A URDF arm as the body of a task: its simulation, actuated joints, end effector and control.
+
+use sacsim_sim::{JointKind, PositionServo, RobotDescription, SimParameters, Simulation};
+
+use crate::EnvError;
+
+/// How actions drive the actuated joints.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArmControl {
+    /// `control_i = scale_i * clip(a_i, -1, 1)`, applied as the joint effort `gear_i * control_i`
+    /// (the simulation's convention). A scale of `effort_limit / gear` makes the action the
+    /// fraction of the joint's effort limit.
+    Torque {
+        /// Per actuated joint.
+        scale: Vec<f64>,
+    },
+    /// `target_i = low_i + (clip(a_i, -1, 1) + 1) / 2 * (high_i - low_i)`, tracked by the joint's
+    /// implicit PD servo.
+    Position {
+        /// Per actuated joint.
+        servos: Vec<PositionServo>,
+    },
+}
+
+/// An arm from a URDF with an end effector and actuated joints.
+#[derive(Debug)]
+pub struct Arm {
+    sim: Simulation,
+    /// DoF index of each actuated joint.
+    actuated: Vec<usize>,
+    ee_link: usize,
+    ee_offset: [f64; 3],
+    control: ArmControl,
+    /// Position range of each actuated joint (position control).
+    ranges: Vec<[f64; 2]>,
+    /// Per DoF: the simulation's input of this step (efforts or targets).
+    input: Vec<f64>,
+    zeros: Vec<f64>,
+    /// Joint positions and velocities, read after every change.
+    pub(crate) q: Vec<f64>,
+    pub(crate) qd: Vec<f64>,
+}
+
+impl Arm {
+    /// Builds the arm. `joints`: the actuated joints by name (`None`: every movable joint in file
+    /// order). `err(key, message)` makes the error of a bad key.
+    pub fn new(
+        description: RobotDescription,
+        params: SimParameters,
+        end_effector: &str,
+        ee_offset: [f64; 3],
+        joints: Option<&[String]>,
+        control: ArmControl,
+        err: &dyn Fn(&str, String) -> EnvError,
+    ) -> Result<Self, EnvError> {
+        let ee_link = description.link_index(end_effector).ok_or_else(|| {
+            err(
+                "end_effector",
+                format!(
+                    "no link '{end_effector}' in {} (links: {})",
+                    description.path.display(),
+                    description
+                        .links
+                        .iter()
+                        .map(|l| l.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })?;
+        let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
+        if movable.is_empty() {
+            return Err(err(
+                "urdf",
+                format!(
+                    "{} has no movable joint: expected at least one degree of freedom",
+                    description.path.display()
+                ),
+            ));
+        }
+        let actuated: Vec<usize> = match joints {
+            None => (0..movable.len()).collect(),
+            Some(names) => {
+                if names.is_empty() {
+                    return Err(err(
+                        "joints",
+                        "is empty: expected at least one joint".into(),
+                    ));
+                }
+                let mut out = Vec::new();
+                for n in names {
+                    let Some(i) = movable.iter().position(|j| &j.name == n) else {
+                        let fixed = description.joints.iter().any(|j| &j.name == n);
+                        return Err(err(
+                            "joints",
+                            if fixed {
+                                format!("joint '{n}' is fixed: expected a movable joint")
+                            } else {
+                                format!(
+                                    "no movable joint '{n}' (movable joints: {})",
+                                    movable
+                                        .iter()
+                                        .map(|j| j.name.as_str())
+                                        .collect::<Vec<_>>()
+                                        .join(", ")
+                                )
+                            },
+                        ));
+                    };
+                    if out.contains(&i) {
+                        return Err(err("joints", format!("joint '{n}' is listed twice")));
+                    }
+                    out.push(i);
+                }
+                out
+            }
+        };
+        let ranges: Vec<[f64; 2]> = actuated
+            .iter()
+            .map(|&i| [movable[i].lower, movable[i].upper])
+            .collect();
+        match &control {
+            ArmControl::Torque { scale } if scale.len() != actuated.len() => {
+                return Err(err(
+                    "control",
+                    format!("{} scales for {} joints", scale.len(), actuated.len()),
+                ));
+            }
+            ArmControl::Position { servos } => {
+                if servos.len() != actuated.len() {
+                    return Err(err(
+                        "control",
+                        format!("{} servos for {} joints", servos.len(), actuated.len()),
+                    ));
+                }
+                for (&i, r) in actuated.iter().zip(&ranges) {
+                    if !(r[0].is_finite() && r[1].is_finite()) {
+                        return Err(err(
+                            "control",
+                            format!(
+                                "joint '{}' ({}) has no position limits: position control maps the action onto the joint's range (add <limit lower upper>, or use control = \"torque\")",
+                                movable[i].name,
+                                movable[i].kind.as_str()
+                            ),
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+        let path = description.path.clone();
+        let mut sim = Simulation::new(description, params)
+            .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
+        if let ArmControl::Position { servos } = &control {
+            for (&i, s) in actuated.iter().zip(servos) {
+                sim.set_position_servo(i, Some(*s))
+                    .map_err(|e| err("stiffness", e.to_string()))?;
+            }
+        }
+        let dof = sim.dof();
+        Ok(Arm {
+            sim,
+            actuated,
+            ee_link,
+            ee_offset,
+            control,
+            ranges,
+            input: vec![0.0; dof],
+            zeros: vec![0.0; dof],
+            q: vec![0.0; dof],
+            qd: vec![0.0; dof],
+        })
+    }
+
+    /// The simulation.
+    pub fn simulation(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// Number of actuated joints (the action's dimension).
+    pub fn num_actuated(&self) -> usize {
+        self.actuated.len()
+    }
+
+    /// Degrees of freedom of the whole arm.
+    pub fn dof(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Kinds of the movable joints, in `q` order.
+    pub fn joint_kinds(&self) -> Vec<JointKind> {
+        self.sim
+            .description()
+            .movable_joints()
+            .map(|j| j.kind)
+            .collect()
+    }
+
+    /// `[lower, upper]` of every movable joint, in `q` order (infinite when unlimited).
+    pub fn joint_limits(&self) -> Vec<[f64; 2]> {
+        self.sim
+            .description()
+            .movable_joints()
+            .map(|j| [j.lower, j.upper])
+            .collect()
+    }
+
+    /// The end effector's world position.
+    pub fn end_effector(&self) -> [f64; 3] {
+        self.sim.point_in_world(self.ee_link, self.ee_offset)
+    }
+
+    /// Sets the joint state (one value per DoF).
+    pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<(), EnvError> {
+        self.sim
+            .set_state(q, qd)
+            .map_err(|e| EnvError::BadState(e.to_string()))?;
+        self.read_state();
+        Ok(())
+    }
+
+    fn read_state(&mut self) {
+        self.sim.q_into(&mut self.q);
+        self.sim.qd_into(&mut self.qd);
+    }
+
+    /// Applies `action` (one value per actuated joint, clipped to `[-1, 1]`) for `repeat`
+    /// physics steps.
+    pub fn act(&mut self, action: &[f64], repeat: usize) {
+        match &self.control {
+            ArmControl::Torque { scale } => {
+                for ((&i, &a), &s) in self.actuated.iter().zip(action).zip(scale) {
+                    let c = a.clamp(-1.0, 1.0);
+                    self.input[i] = if s == 1.0 { c } else { s * c };
+                }
+                for _ in 0..repeat {
+                    self.sim
+                        .step(&self.input)
+                        .expect("controls are finite and of the arm's size");
+                }
+            }
+            ArmControl::Position { .. } => {
+                for ((&i, &a), r) in self.actuated.iter().zip(action).zip(&self.ranges) {
+                    let c = a.clamp(-1.0, 1.0);
+                    self.input[i] = r[0] + (c + 1.0) * 0.5 * (r[1] - r[0]);
+                }
+                self.sim
+                    .set_position_targets(&self.input)
+                    .expect("targets are finite and of the arm's size");
+                for _ in 0..repeat {
+                    // No effort besides the servos'.
+                    self.sim.step(&self.zeros).expect("zero controls are valid");
+                }
+            }
+        }
+        self.read_state();
+    }
+}

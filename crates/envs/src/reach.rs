@@ -1,0 +1,978 @@
+//! The reach task for any URDF arm, defined by an env spec file (TOML).
+//!
+//! A spec file names the URDF, the end effector, the control mode and the task's timing, goals,
+//! start state and reward; [`load_spec_file`] turns it (with parameter overrides) into an
+//! [`EnvSpec`]. The files in `assets/envs/` are compiled in and registered by their `id`.
+
+use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
+
+use sacsim_sim::{JointKind, PositionServo, RobotDescription, SimParameters};
+
+use crate::arm::{Arm, ArmControl};
+use crate::rng::{SimRng, rng_from_seed, uniform};
+use crate::{
+    BoxSpace, Env, EnvError, EnvParams, EnvSnapshot, EnvSpec, Marker, MarkerShape, Registration,
+    Scene, StepInfo, TimeLimit, validate_action,
+};
+
+/// Default success distance (m), as Gymnasium-Robotics' Fetch tasks and panda-gym.
+pub const REACH_DEFAULT_SUCCESS_THRESHOLD: f64 = 0.05;
+/// Goal draws tried per reset before the goal is clamped into the box.
+const GOAL_TRIES: usize = 10_000;
+
+/// The spec files and URDFs of `assets/`, compiled in: `(path relative to the project, text)`.
+mod embedded {
+    include!(concat!(env!("OUT_DIR"), "/embedded_assets.rs"));
+}
+
+/// The compiled-in text of a project file such as `assets/urdf/arm7.urdf`.
+pub fn embedded_asset(path: &str) -> Option<&'static str> {
+    embedded::ASSETS
+        .iter()
+        .find(|(p, _)| *p == path)
+        .map(|(_, t)| *t)
+}
+
+/// The compiled-in env spec files (`assets/envs/*.toml`).
+pub fn embedded_env_files() -> impl Iterator<Item = (&'static str, &'static str)> {
+    embedded::ASSETS
+        .iter()
+        .copied()
+        .filter(|(p, _)| p.starts_with("assets/envs/") && p.ends_with(".toml"))
+}
+
+/// How the actions drive the joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControlKind {
+    /// Action in `[-1, 1]` times each joint's effort limit.
+    Torque,
+    /// Action mapped onto each joint's range as the target of its PD servo.
+    Position,
+}
+
+/// A parsed and checked reach spec (with parameter overrides applied).
+#[derive(Debug, Clone)]
+pub struct ReachSpec {
+    /// Env id.
+    pub id: String,
+    /// One line about it.
+    pub summary: String,
+    /// The spec file.
+    pub source: String,
+    /// The robot.
+    pub description: RobotDescription,
+    /// End-effector link.
+    pub end_effector: String,
+    /// Point in the end-effector link's frame that must reach the goal (m).
+    pub ee_offset: [f64; 3],
+    /// Actuated joints (`None`: every movable joint).
+    pub joints: Option<Vec<String>>,
+    /// Gravity on.
+    pub gravity: bool,
+    /// Control mode.
+    pub control: ControlKind,
+    /// Servo stiffness per actuated joint (position control).
+    pub stiffness: Vec<f64>,
+    /// Servo damping per actuated joint (position control).
+    pub damping: Vec<f64>,
+    /// Physics step (s).
+    pub dt: f64,
+    /// Solver substeps per physics step.
+    pub substeps: usize,
+    /// Physics steps per environment step.
+    pub action_repeat: usize,
+    /// Episode length.
+    pub max_episode_steps: usize,
+    /// Success distance (m).
+    pub success_threshold: f64,
+    /// Mean return counted as solved, if the file gives one.
+    pub reward_threshold: Option<f64>,
+    /// Weight `w` of `reward_ctrl = -w |a|^2`.
+    pub ctrl_weight: f64,
+    /// Goals restricted to this box `(min, max)`.
+    pub goal_box: Option<([f64; 3], [f64; 3])>,
+    /// Home configuration (one value per DoF).
+    pub home: Vec<f64>,
+    /// Start positions are `home + U(-start_noise, start_noise)`, clipped into the limits.
+    pub start_noise: f64,
+    /// SAC preset keys.
+    pub preset: toml::Table,
+    /// `sac-v` reward scale.
+    pub sac_v_reward_scale: f64,
+}
+
+/// Keys a spec file may hold; every one but `id`, `summary`, `kind` and `[sac]` can also be
+/// given as an `[env]` parameter.
+const KEYS: &[&str] = &[
+    "id",
+    "summary",
+    "kind",
+    "urdf",
+    "end_effector",
+    "ee_offset",
+    "joints",
+    "gravity",
+    "control",
+    "stiffness",
+    "damping",
+    "dt",
+    "substeps",
+    "action_repeat",
+    "max_episode_steps",
+    "success_threshold",
+    "reward_threshold",
+    "ctrl_weight",
+    "goal_box_min",
+    "goal_box_max",
+    "home",
+    "start_noise",
+    "sac",
+    "sac_v_reward_scale",
+];
+
+struct Reader<'a> {
+    source: &'a str,
+    table: &'a toml::Table,
+}
+
+impl Reader<'_> {
+    fn bad(&self, key: &str, message: impl Into<String>) -> EnvError {
+        EnvError::BadSpec {
+            source_name: self.source.to_string(),
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+
+    fn string(&self, key: &str) -> Result<Option<String>, EnvError> {
+        match self.table.get(key) {
+            None => Ok(None),
+            Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+            Some(v) => Err(self.bad(key, format!("is {v}: expected a string"))),
+        }
+    }
+
+    fn required_string(&self, key: &str, what: &str) -> Result<String, EnvError> {
+        self.string(key)?
+            .ok_or_else(|| self.bad(key, format!("missing: expected {what}")))
+    }
+
+    fn number(&self, key: &str) -> Result<Option<f64>, EnvError> {
+        match self.table.get(key) {
+            None => Ok(None),
+            Some(toml::Value::Float(f)) if f.is_finite() => Ok(Some(*f)),
+            Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
+            Some(v) => Err(self.bad(key, format!("is {v}: expected a finite number"))),
+        }
+    }
+
+    fn positive(&self, key: &str, default: f64) -> Result<f64, EnvError> {
+        let v = self.number(key)?.unwrap_or(default);
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.bad(key, format!("is {v}: expected a number > 0")))
+        }
+    }
+
+    fn count(&self, key: &str, default: usize) -> Result<usize, EnvError> {
+        match self.table.get(key) {
+            None => Ok(default),
+            Some(toml::Value::Integer(i)) if *i >= 1 => Ok(*i as usize),
+            Some(v) => Err(self.bad(key, format!("is {v}: expected a whole number >= 1"))),
+        }
+    }
+
+    fn boolean(&self, key: &str, default: bool) -> Result<bool, EnvError> {
+        match self.table.get(key) {
+            None => Ok(default),
+            Some(toml::Value::Boolean(b)) => Ok(*b),
+            Some(v) => Err(self.bad(key, format!("is {v}: expected true or false"))),
+        }
+    }
+
+    fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>, EnvError> {
+        match self.table.get(key) {
+            None => Ok(None),
+            Some(toml::Value::Array(a)) => a
+                .iter()
+                .map(|v| match v {
+                    toml::Value::Float(f) if f.is_finite() => Ok(*f),
+                    toml::Value::Integer(i) => Ok(*i as f64),
+                    other => Err(self.bad(key, format!("holds {other}: expected numbers"))),
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(Some),
+            Some(v) => Err(self.bad(key, format!("is {v}: expected a list of numbers"))),
+        }
+    }
+
+    fn vec3(&self, key: &str) -> Result<Option<[f64; 3]>, EnvError> {
+        match self.numbers(key)? {
+            None => Ok(None),
+            Some(v) if v.len() == 3 => Ok(Some([v[0], v[1], v[2]])),
+            Some(v) => Err(self.bad(
+                key,
+                format!("has {} numbers: expected 3 (x, y, z)", v.len()),
+            )),
+        }
+    }
+
+    /// A number for every actuated joint, or one number for all.
+    fn per_joint(&self, key: &str, n: usize) -> Result<Option<Vec<f64>>, EnvError> {
+        if let Some(toml::Value::Float(_) | toml::Value::Integer(_)) = self.table.get(key) {
+            let v = self.number(key)?.expect("present");
+            return Ok(Some(vec![v; n]));
+        }
+        match self.numbers(key)? {
+            None => Ok(None),
+            Some(v) if v.len() == n => Ok(Some(v)),
+            Some(v) => Err(self.bad(
+                key,
+                format!(
+                    "has {} numbers: expected one number or {n} (one per actuated joint)",
+                    v.len()
+                ),
+            )),
+        }
+    }
+}
+
+/// Joins `relative` onto `dir` and removes `.` and `..` (without touching the file system).
+fn normalize(dir: &Path, relative: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in dir.join(relative).components() {
+        match c {
+            Component::ParentDir => {
+                if !out.pop() {
+                    out.push("..");
+                }
+            }
+            Component::CurDir => {}
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
+}
+
+/// Reads a URDF named by a spec file: compiled-in project assets first (for the built-in
+/// specs), then the file system, with `package://` resolved by
+/// [`sacsim_sim::resolve_resource`].
+fn load_urdf(
+    reader: &Reader,
+    uri: &str,
+    spec_dir: &Path,
+    embedded: bool,
+) -> Result<RobotDescription, EnvError> {
+    let path = if uri.starts_with("package://") || uri.starts_with("file://") {
+        sacsim_sim::resolve_resource(uri, spec_dir)
+    } else {
+        normalize(spec_dir, Path::new(uri))
+    };
+    let to_err = |e: sacsim_sim::UrdfError| reader.bad("urdf", e.to_string());
+    if embedded && let Some(text) = path.to_str().and_then(embedded_asset) {
+        let base = path.parent().unwrap_or(Path::new("."));
+        return RobotDescription::from_str_with_base(text, &path, base).map_err(to_err);
+    }
+    if !path.is_file() {
+        return Err(reader.bad(
+            "urdf",
+            format!(
+                "'{uri}' resolves to {}, which is not a file (paths are relative to the spec file)",
+                path.display()
+            ),
+        ));
+    }
+    RobotDescription::from_file(&path).map_err(to_err)
+}
+
+/// Parses spec-file text. `source` names it in errors and resolves relative paths;
+/// `embedded` lets the URDF come from the compiled-in assets.
+pub fn parse_spec(
+    text: &str,
+    source: &Path,
+    params: &EnvParams,
+    embedded: bool,
+) -> Result<ReachSpec, EnvError> {
+    let source_name = source.display().to_string();
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+        EnvError::BadSpec {
+            source_name: source_name.clone(),
+            key: line.map_or("toml".into(), |l| format!("line {l}")),
+            message: e.message().to_string(),
+        }
+    })?;
+    let bad = |key: &str, message: String| EnvError::BadSpec {
+        source_name: source_name.clone(),
+        key: key.to_string(),
+        message,
+    };
+    for k in table.keys() {
+        if !KEYS.contains(&k.as_str()) {
+            return Err(bad(
+                k,
+                format!("unknown key (expected one of: {})", KEYS.join(", ")),
+            ));
+        }
+    }
+    for (k, v) in params {
+        if matches!(k.as_str(), "id" | "summary" | "kind" | "sac") || !KEYS.contains(&k.as_str()) {
+            return Err(bad(
+                &format!("[env] {k}"),
+                format!(
+                    "is not a parameter of a reach env (parameters: {})",
+                    KEYS.iter()
+                        .filter(|k| !matches!(**k, "id" | "summary" | "kind" | "sac"))
+                        .copied()
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+        table.insert(k.clone(), v.clone());
+    }
+    let r = Reader {
+        source: &source_name,
+        table: &table,
+    };
+    if let Some(kind) = r.string("kind")?
+        && kind != "reach"
+    {
+        return Err(r.bad(
+            "kind",
+            format!("is \"{kind}\": expected \"reach\" (the only task kind)"),
+        ));
+    }
+    let id = r.required_string("id", "the env's id, such as \"reach-myarm\"")?;
+    if id.is_empty() || id.contains(char::is_whitespace) {
+        return Err(r.bad("id", format!("is \"{id}\": expected a name without spaces")));
+    }
+    let spec_dir = source.parent().unwrap_or(Path::new("."));
+    let urdf = r.required_string("urdf", "the robot's URDF file, relative to the spec file")?;
+    let description = load_urdf(&r, &urdf, spec_dir, embedded)?;
+    let end_effector = r.required_string("end_effector", "the name of the end-effector link")?;
+    if description.link_index(&end_effector).is_none() {
+        return Err(r.bad(
+            "end_effector",
+            format!(
+                "no link '{end_effector}' in {} (links: {})",
+                description.path.display(),
+                description
+                    .links
+                    .iter()
+                    .map(|l| l.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
+    let joints = match table.get("joints") {
+        None => None,
+        Some(toml::Value::Array(a)) => Some(
+            a.iter()
+                .map(|v| {
+                    v.as_str()
+                        .map(str::to_string)
+                        .ok_or_else(|| r.bad("joints", format!("holds {v}: expected joint names")))
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        ),
+        Some(v) => return Err(r.bad("joints", format!("is {v}: expected a list of joint names"))),
+    };
+    let dof = description.dof();
+    if dof == 0 {
+        return Err(r.bad(
+            "urdf",
+            format!(
+                "{} has no movable joint: expected at least one degree of freedom",
+                description.path.display()
+            ),
+        ));
+    }
+    let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
+    let actuated: Vec<&sacsim_sim::JointInfo> = match &joints {
+        None => movable.clone(),
+        Some(names) => {
+            if names.is_empty() {
+                return Err(r.bad("joints", "is empty: expected at least one joint"));
+            }
+            let mut out = Vec::new();
+            for n in names {
+                let j = movable.iter().find(|j| &j.name == n).ok_or_else(|| {
+                    let fixed = description.joints.iter().any(|j| &j.name == n);
+                    r.bad(
+                        "joints",
+                        if fixed {
+                            format!("joint '{n}' is fixed: expected a movable joint")
+                        } else {
+                            format!(
+                                "no movable joint '{n}' in {} (movable joints: {})",
+                                description.path.display(),
+                                movable
+                                    .iter()
+                                    .map(|j| j.name.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )
+                        },
+                    )
+                })?;
+                if out
+                    .iter()
+                    .any(|o: &&sacsim_sim::JointInfo| o.name == j.name)
+                {
+                    return Err(r.bad("joints", format!("joint '{n}' is listed twice")));
+                }
+                out.push(*j);
+            }
+            out
+        }
+    };
+    let control = match r.string("control")?.as_deref() {
+        None | Some("torque") => ControlKind::Torque,
+        Some("position") => ControlKind::Position,
+        Some(other) => {
+            return Err(r.bad(
+                "control",
+                format!("is \"{other}\": expected \"torque\" or \"position\""),
+            ));
+        }
+    };
+    let n = actuated.len();
+    let (stiffness, damping) = match control {
+        ControlKind::Torque => {
+            for key in ["stiffness", "damping"] {
+                if table.contains_key(key) {
+                    return Err(r.bad(key, "applies to control = \"position\" only"));
+                }
+            }
+            if let Some(j) = actuated.iter().find(|j| j.effort.is_none()) {
+                return Err(r.bad(
+                    "control",
+                    format!(
+                        "joint '{}' has no effort limit: torque control scales the action by <limit effort> (add it to the URDF)",
+                        j.name
+                    ),
+                ));
+            }
+            (Vec::new(), Vec::new())
+        }
+        ControlKind::Position => {
+            if let Some(j) = actuated
+                .iter()
+                .find(|j| !(j.lower.is_finite() && j.upper.is_finite()))
+            {
+                return Err(r.bad(
+                    "control",
+                    format!(
+                        "joint '{}' ({}) has no position limits: position control maps the action onto the joint's range (add <limit lower upper>, or use control = \"torque\")",
+                        j.name,
+                        j.kind.as_str()
+                    ),
+                ));
+            }
+            let kp = r.per_joint("stiffness", n)?.ok_or_else(|| {
+                r.bad(
+                    "stiffness",
+                    "missing: position control needs the servo stiffness (N m/rad)",
+                )
+            })?;
+            let kd = r.per_joint("damping", n)?.ok_or_else(|| {
+                r.bad(
+                    "damping",
+                    "missing: position control needs the servo damping (N m s/rad)",
+                )
+            })?;
+            if let Some(v) = kp.iter().find(|v| **v <= 0.0) {
+                return Err(r.bad("stiffness", format!("holds {v}: expected values > 0")));
+            }
+            if let Some(v) = kd.iter().find(|v| **v < 0.0) {
+                return Err(r.bad("damping", format!("holds {v}: expected values >= 0")));
+            }
+            (kp, kd)
+        }
+    };
+    let home = match r.numbers("home")? {
+        None => movable
+            .iter()
+            .map(|j| 0.0f64.clamp(j.lower, j.upper))
+            .collect::<Vec<_>>(),
+        Some(h) => {
+            if h.len() != dof {
+                return Err(r.bad(
+                    "home",
+                    format!(
+                        "has {} values: expected {dof}, one per movable joint",
+                        h.len()
+                    ),
+                ));
+            }
+            for (v, j) in h.iter().zip(&movable) {
+                if *v < j.lower || *v > j.upper {
+                    return Err(r.bad(
+                        "home",
+                        format!(
+                            "joint '{}' at {v} is outside its limits [{}, {}]",
+                            j.name, j.lower, j.upper
+                        ),
+                    ));
+                }
+            }
+            h
+        }
+    };
+    let goal_box = match (r.vec3("goal_box_min")?, r.vec3("goal_box_max")?) {
+        (None, None) => None,
+        (Some(lo), Some(hi)) => {
+            if (0..3).any(|k| lo[k] >= hi[k]) {
+                return Err(r.bad(
+                    "goal_box_min",
+                    format!("{lo:?} is not below goal_box_max {hi:?} on every axis"),
+                ));
+            }
+            Some((lo, hi))
+        }
+        _ => return Err(r.bad("goal_box_min", "goal_box_min and goal_box_max go together")),
+    };
+    let preset = match table.get("sac") {
+        None => toml::Table::new(),
+        Some(toml::Value::Table(t)) => t.clone(),
+        Some(v) => {
+            return Err(r.bad(
+                "sac",
+                format!("is {v}: expected a table of SAC hyperparameters"),
+            ));
+        }
+    };
+    let start_noise = r.number("start_noise")?.unwrap_or(0.1);
+    if start_noise < 0.0 {
+        return Err(r.bad("start_noise", format!("is {start_noise}: expected >= 0")));
+    }
+    let ctrl_weight = r.number("ctrl_weight")?.unwrap_or(0.0);
+    if ctrl_weight < 0.0 {
+        return Err(r.bad("ctrl_weight", format!("is {ctrl_weight}: expected >= 0")));
+    }
+    let spec = ReachSpec {
+        summary: r
+            .string("summary")?
+            .unwrap_or_else(|| format!("reach a goal with {end_effector} of {}", description.name)),
+        id,
+        source: source_name.clone(),
+        ee_offset: r.vec3("ee_offset")?.unwrap_or([0.0; 3]),
+        gravity: r.boolean("gravity", true)?,
+        control,
+        stiffness,
+        damping,
+        dt: r.positive("dt", 0.01)?,
+        substeps: r.count("substeps", 2)?,
+        action_repeat: r.count("action_repeat", 1)?,
+        max_episode_steps: r.count("max_episode_steps", 50)?,
+        success_threshold: r.positive("success_threshold", REACH_DEFAULT_SUCCESS_THRESHOLD)?,
+        reward_threshold: r.number("reward_threshold")?,
+        ctrl_weight,
+        goal_box,
+        home,
+        start_noise,
+        preset,
+        sac_v_reward_scale: r.positive("sac_v_reward_scale", 20.0)?,
+        joints,
+        end_effector,
+        description,
+    };
+    // Build one copy now, so that every error shows at load time, and check the goal box.
+    let mut probe = Reach::new(Arc::new(spec.clone()))?;
+    if let Some((lo, hi)) = spec.goal_box {
+        let mut rng = rng_from_seed(0);
+        let inside = (0..2_000)
+            .filter(|_| {
+                let p = probe.sample_reachable(&mut rng);
+                (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k])
+            })
+            .count();
+        if inside == 0 {
+            return Err(r.bad(
+                "goal_box_min",
+                format!("the box {lo:?} to {hi:?} holds none of 2000 reachable end-effector positions drawn at random"),
+            ));
+        }
+    }
+    Ok(spec)
+}
+
+impl ReachSpec {
+    /// Observation dimension: `cos, sin` per revolute joint, position per prismatic joint,
+    /// velocities, end effector, goal, goal minus end effector.
+    pub fn obs_dim(&self) -> usize {
+        let q: usize = self
+            .description
+            .movable_joints()
+            .map(|j| if j.kind == JointKind::Prismatic { 1 } else { 2 })
+            .sum();
+        q + self.description.dof() + 9
+    }
+
+    /// Action dimension: the actuated joints.
+    pub fn act_dim(&self) -> usize {
+        self.joints
+            .as_ref()
+            .map_or(self.description.dof(), |j| j.len())
+    }
+
+    /// The registry's view of it.
+    pub fn into_env_spec(self, params: &EnvParams) -> EnvSpec {
+        let shared = Arc::new(self);
+        let s = Arc::clone(&shared);
+        EnvSpec {
+            id: shared.id.clone(),
+            aliases: Vec::new(),
+            summary: shared.summary.clone(),
+            source: shared.source.clone(),
+            obs_dim: shared.obs_dim(),
+            act_dim: shared.act_dim(),
+            max_episode_steps: shared.max_episode_steps,
+            reward_threshold: shared.reward_threshold,
+            success_threshold: Some(shared.success_threshold),
+            params: params.clone(),
+            preset: shared.preset.clone(),
+            sac_v_reward_scale: shared.sac_v_reward_scale,
+            constructor: Arc::new(move || {
+                let steps = s.max_episode_steps;
+                Ok(Box::new(TimeLimit::new(Reach::new(Arc::clone(&s))?, steps)))
+            }),
+        }
+    }
+}
+
+/// Loads an env spec file from disk with `params` bound.
+pub fn load_spec_file(path: &Path, params: &EnvParams) -> Result<EnvSpec, EnvError> {
+    let text = std::fs::read_to_string(path).map_err(|e| EnvError::BadSpec {
+        source_name: path.display().to_string(),
+        key: "file".into(),
+        message: format!("cannot read the env spec file: {e}"),
+    })?;
+    Ok(parse_spec(&text, path, params, false)?.into_env_spec(params))
+}
+
+/// Registrations of the compiled-in spec files, by the `id` inside each.
+pub(crate) fn shipped_registrations() -> Vec<Registration> {
+    embedded_env_files()
+        .map(|(path, text)| {
+            let id = toml::from_str::<toml::Table>(text)
+                .ok()
+                .and_then(|t| t.get("id").and_then(|v| v.as_str()).map(str::to_string))
+                .unwrap_or_else(|| {
+                    Path::new(path)
+                        .file_stem()
+                        .map_or(path.to_string(), |s| s.to_string_lossy().into_owned())
+                });
+            Registration::new(id, move |params| {
+                let mut spec =
+                    parse_spec(text, Path::new(path), params, true)?.into_env_spec(params);
+                spec.source = format!("{path} (built in)");
+                Ok(spec)
+            })
+        })
+        .collect()
+}
+
+/// Reach a goal position with an arm's end effector: the task of an env spec file.
+///
+/// **Observation** (in this order): for each movable joint in file order `cos q, sin q`
+/// (revolute and continuous) or `q` (prismatic); every joint velocity; end-effector position
+/// (3); goal (3); goal minus end effector (3). All bounds infinite.
+///
+/// **Action**: one value in `[-1, 1]` per actuated joint (clipped): a fraction of the joint's
+/// effort limit (`control = "torque"`) or a target within its range (`"position"`).
+///
+/// **Reward**: `reward_dist = -|goal - ee|` plus `reward_ctrl = -ctrl_weight |a|^2` (raw action),
+/// after the step; `is_success` while the distance is below `success_threshold`.
+///
+/// **Start**: goal = the end effector at uniformly random joint positions within the limits
+/// (continuous joints in `[-pi, pi)`), redrawn until inside the goal box if there is one; then
+/// joints at `home + U(-start_noise, start_noise)` clipped into the limits, at rest.
+///
+/// **Episode end**: never terminates; truncated after `max_episode_steps`.
+#[derive(Debug)]
+pub struct Reach {
+    spec: Arc<ReachSpec>,
+    arm: Arm,
+    kinds: Vec<JointKind>,
+    limits: Vec<[f64; 2]>,
+    goal: [f64; 3],
+    rng: SimRng,
+    scratch: Vec<f64>,
+    zeros: Vec<f64>,
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+}
+
+impl Reach {
+    /// A copy of the task, arm at its home configuration, goal at the origin.
+    pub fn new(spec: Arc<ReachSpec>) -> Result<Self, EnvError> {
+        let source = spec.source.clone();
+        let err = move |key: &str, message: String| EnvError::BadSpec {
+            source_name: source.clone(),
+            key: key.to_string(),
+            message,
+        };
+        let params = SimParameters {
+            dt: spec.dt,
+            substeps: spec.substeps,
+            gravity: if spec.gravity {
+                [0.0, 0.0, -9.81]
+            } else {
+                [0.0; 3]
+            },
+        };
+        let movable: Vec<sacsim_sim::JointInfo> =
+            spec.description.movable_joints().cloned().collect();
+        let actuated: Vec<&sacsim_sim::JointInfo> = match &spec.joints {
+            None => movable.iter().collect(),
+            Some(names) => names
+                .iter()
+                .filter_map(|n| movable.iter().find(|j| &j.name == n))
+                .collect(),
+        };
+        let control = match spec.control {
+            ControlKind::Torque => ArmControl::Torque {
+                scale: actuated
+                    .iter()
+                    .map(|j| j.effort.unwrap_or(1.0) / j.gear)
+                    .collect(),
+            },
+            ControlKind::Position => ArmControl::Position {
+                servos: actuated
+                    .iter()
+                    .enumerate()
+                    .map(|(k, j)| PositionServo {
+                        stiffness: spec.stiffness[k],
+                        damping: spec.damping[k],
+                        max_force: j.effort.unwrap_or(f64::INFINITY),
+                    })
+                    .collect(),
+            },
+        };
+        let arm = Arm::new(
+            spec.description.clone(),
+            params,
+            &spec.end_effector,
+            spec.ee_offset,
+            spec.joints.as_deref(),
+            control,
+            &err,
+        )?;
+        let kinds = arm.joint_kinds();
+        let limits = arm.joint_limits();
+        let dof = arm.dof();
+        let mut env = Reach {
+            observation_space: BoxSpace::uniform(spec.obs_dim(), f64::NEG_INFINITY, f64::INFINITY),
+            action_space: BoxSpace::uniform(spec.act_dim(), -1.0, 1.0),
+            kinds,
+            limits,
+            goal: [0.0; 3],
+            rng: rng_from_seed(0),
+            scratch: vec![0.0; dof],
+            zeros: vec![0.0; dof],
+            arm,
+            spec,
+        };
+        let home = env.spec.home.clone();
+        env.arm.set_state(&home, &env.zeros.clone())?;
+        Ok(env)
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// The goal.
+    pub fn goal(&self) -> [f64; 3] {
+        self.goal
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &ReachSpec {
+        &self.spec
+    }
+
+    /// Distance from the end effector to the goal (m).
+    pub fn distance(&self) -> f64 {
+        let e = self.arm.end_effector();
+        ((self.goal[0] - e[0]).powi(2)
+            + (self.goal[1] - e[1]).powi(2)
+            + (self.goal[2] - e[2]).powi(2))
+        .sqrt()
+    }
+
+    /// The end effector at uniformly random joint positions (moves the arm; callers set the
+    /// state afterwards).
+    fn sample_reachable(&mut self, rng: &mut SimRng) -> [f64; 3] {
+        for (k, (q, lim)) in self.scratch.iter_mut().zip(&self.limits).enumerate() {
+            let (lo, hi) = if lim[0].is_finite() && lim[1].is_finite() {
+                (lim[0], lim[1])
+            } else {
+                let _ = k;
+                (-std::f64::consts::PI, std::f64::consts::PI)
+            };
+            *q = uniform(rng, lo, hi);
+        }
+        self.arm
+            .set_state(&self.scratch, &self.zeros)
+            .expect("sampled joint positions are finite");
+        self.arm.end_effector()
+    }
+
+    fn observe(&self, obs: &mut [f64]) {
+        let mut k = 0;
+        for (q, kind) in self.arm.q.iter().zip(&self.kinds) {
+            if *kind == JointKind::Prismatic {
+                obs[k] = *q;
+                k += 1;
+            } else {
+                let (s, c) = q.sin_cos();
+                obs[k] = c;
+                obs[k + 1] = s;
+                k += 2;
+            }
+        }
+        for v in &self.arm.qd {
+            obs[k] = *v;
+            k += 1;
+        }
+        let e = self.arm.end_effector();
+        obs[k..k + 3].copy_from_slice(&e);
+        obs[k + 3..k + 6].copy_from_slice(&self.goal);
+        for i in 0..3 {
+            obs[k + 6 + i] = self.goal[i] - e[i];
+        }
+    }
+}
+
+impl Env for Reach {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn reward_terms(&self) -> &'static [&'static str] {
+        &["reward_dist", "reward_ctrl"]
+    }
+
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        if let Some(s) = seed {
+            self.rng = rng_from_seed(s);
+        }
+        let mut rng = std::mem::replace(&mut self.rng, rng_from_seed(0));
+        let mut goal = self.sample_reachable(&mut rng);
+        if let Some((lo, hi)) = self.spec.goal_box {
+            let inside = |p: &[f64; 3]| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]);
+            let mut tries = 1;
+            while !inside(&goal) && tries < GOAL_TRIES {
+                goal = self.sample_reachable(&mut rng);
+                tries += 1;
+            }
+            for k in 0..3 {
+                goal[k] = goal[k].clamp(lo[k], hi[k]);
+            }
+        }
+        self.goal = goal;
+        let noise = self.spec.start_noise;
+        for (k, q) in self.scratch.iter_mut().enumerate() {
+            let lim = self.limits[k];
+            *q = (self.spec.home[k] + uniform(&mut rng, -noise, noise)).clamp(lim[0], lim[1]);
+        }
+        self.rng = rng;
+        let start = self.scratch.clone();
+        self.arm
+            .set_state(&start, &self.zeros.clone())
+            .expect("start state is finite and of the arm's size");
+        self.observe(obs);
+    }
+
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut [f64],
+        terms: &mut [f64],
+    ) -> Result<StepInfo, EnvError> {
+        validate_action(&self.action_space, action)?;
+        self.arm.act(action, self.spec.action_repeat);
+        let dist = self.distance();
+        let reward_dist = -dist;
+        let reward_ctrl = -self.spec.ctrl_weight * action.iter().map(|a| a * a).sum::<f64>();
+        terms[0] = reward_dist;
+        terms[1] = reward_ctrl;
+        self.observe(obs);
+        Ok(StepInfo {
+            reward: reward_dist + reward_ctrl,
+            terminated: false,
+            truncated: false,
+            success: Some(dist < self.spec.success_threshold),
+        })
+    }
+
+    fn snapshot(&self) -> EnvSnapshot {
+        let mut state = self.arm.q.clone();
+        state.extend_from_slice(&self.arm.qd);
+        state.extend_from_slice(&self.goal);
+        EnvSnapshot {
+            state,
+            rng: self.rng.clone(),
+            elapsed: 0,
+        }
+    }
+
+    fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
+        let dof = self.arm.dof();
+        let s = &snapshot.state;
+        if s.len() != 2 * dof + 3 {
+            return Err(EnvError::BadState(format!(
+                "{} snapshot has {} values: expected {} (q, qd, goal)",
+                self.spec.id,
+                s.len(),
+                2 * dof + 3
+            )));
+        }
+        if !s.iter().all(|v| v.is_finite()) {
+            return Err(EnvError::BadState(format!(
+                "{} snapshot holds a non-finite value",
+                self.spec.id
+            )));
+        }
+        self.arm.set_state(&s[..dof], &s[dof..2 * dof])?;
+        self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
+        self.rng = snapshot.rng.clone();
+        Ok(())
+    }
+
+    fn scene(&self) -> Option<Scene<'_>> {
+        Some(Scene {
+            robot: Some(self.arm.simulation()),
+            markers: vec![
+                Marker {
+                    name: "goal",
+                    shape: MarkerShape::Point(self.goal),
+                    radius: self.spec.success_threshold as f32 * 0.5,
+                    rgba: [0.9, 0.2, 0.2, 0.8],
+                    trail: false,
+                },
+                Marker {
+                    name: "end_effector",
+                    shape: MarkerShape::Point(self.arm.end_effector()),
+                    radius: 0.012,
+                    rgba: [0.0, 0.8, 0.6, 1.0],
+                    trail: true,
+                },
+            ],
+            series: vec![("distance", self.distance())],
+        })
+    }
+}
