@@ -33,8 +33,11 @@ pub fn env_file_config(path: &Path, flag: &str) -> Result<EnvConfig> {
     })
 }
 
+/// `KEY=VALUE` pairs.
+type Pairs = Vec<(String, String)>;
+
 /// Splits `--set` values into env parameters (`env.KEY=VALUE`) and algorithm keys.
-fn split_sets(sets: &[String]) -> Result<(Vec<(String, String)>, Vec<(String, String)>)> {
+fn split_sets(sets: &[String]) -> Result<(Pairs, Pairs)> {
     let mut env = Vec::new();
     let mut sac = Vec::new();
     for kv in sets {

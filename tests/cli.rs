@@ -19,7 +19,9 @@ fn tiny_run_end_to_end() {
     // The run folder holds the resolved config, metrics, evaluations, checkpoints and plots.
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     for key in [
-        "env = \"pendulum\"",
+        "[env]",
+        "id = \"pendulum\"",
+        "[sac]",
         "total_steps = 600",
         "hidden = [32, 32]",
         "batch_size = 64",
@@ -114,10 +116,12 @@ fn tiny_run_end_to_end() {
         rrd_verify(&rerun, &p);
         let text = rrd_print(&rerun, &p);
         for entity in [
-            "/world/pendulum/rod",
-            "/world/pendulum/bob",
-            "/actions/0",
-            "/reward/total",
+            "/world/task/rod",
+            "/world/task/bob",
+            "/world/task/bob_trail",
+            "/plots/actions/0",
+            "/plots/reward/total",
+            "/plots/task/theta",
         ] {
             assert!(text.contains(entity), "{entity} missing from rrd print");
         }
@@ -155,14 +159,14 @@ fn reacher_replay_shows_the_arm() {
             "/world/robot/body1",
             "/world/robot/fingertip",
             "/world/robot/joints",
-            "/world/fingertip",
-            "/world/target",
-            "/world/fingertip_trail",
-            "/world/arena",
-            "/actions/1",
-            "/reward/reward_dist",
-            "/reward/reward_ctrl",
-            "/distance",
+            "/world/task/end_effector",
+            "/world/task/goal",
+            "/world/task/end_effector_trail",
+            "/world/task/arena_n",
+            "/plots/actions/joint1",
+            "/plots/reward/reward_dist",
+            "/plots/reward/reward_ctrl",
+            "/plots/task/distance",
         ] {
             assert!(
                 text.contains(entity),
@@ -678,4 +682,240 @@ fn vectorised_training_from_the_cli() {
     )
     .unwrap();
     assert!(a == b, "weights depend on --threads");
+}
+
+/// A user's own arm from a spec file: listed by `sacsim envs`, trained with `--env-file`,
+/// evaluated with its success rate and replayed with its URDF and task markers.
+#[test]
+fn an_env_spec_file_trains_evaluates_and_replays() {
+    let tmp = TempDir::new("envfile");
+    let arm = tmp.path().join("myarm");
+    std::fs::create_dir_all(arm.join("urdf")).unwrap();
+    std::fs::create_dir_all(arm.join("envs")).unwrap();
+    std::fs::copy(
+        repo().join("assets/urdf/planar3.urdf"),
+        arm.join("urdf/planar3.urdf"),
+    )
+    .unwrap();
+    let spec = std::fs::read_to_string(repo().join("assets/envs/reach-planar3.toml"))
+        .unwrap()
+        .replace("id = \"reach-planar3\"", "id = \"my-arm\"");
+    std::fs::write(arm.join("envs/my-arm.toml"), &spec).unwrap();
+
+    // Listed from the folder, beside every registered env.
+    let list = ok(tmp.path(), &["envs", "--dir", "myarm/envs", "--json"]);
+    let rows: Vec<serde_json::Value> = list
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let ids: Vec<&str> = rows.iter().map(|r| r["id"].as_str().unwrap()).collect();
+    for id in [
+        "pendulum",
+        "reacher",
+        "reach-planar3",
+        "reach-arm7",
+        "my-arm",
+    ] {
+        assert!(ids.contains(&id), "{id} not in {ids:?}");
+    }
+    let mine = rows.iter().find(|r| r["id"] == "my-arm").unwrap();
+    assert_eq!(mine["obs_dim"], 18);
+    assert_eq!(mine["act_dim"], 3);
+    assert_eq!(mine["max_episode_steps"], 50);
+    assert!(mine["source"].as_str().unwrap().ends_with("my-arm.toml"));
+
+    // Trained from the spec file; the run folder names the file and works from elsewhere.
+    let out = train_tiny(
+        tmp.path(),
+        "run",
+        &["--env-file", "myarm/envs/my-arm.toml", "--steps", "300"],
+    );
+    assert!(out.contains("done: 300 steps"), "{out}");
+    let config = std::fs::read_to_string(tmp.path().join("run/config.toml")).unwrap();
+    assert!(
+        config.contains("id = \"my-arm\"") && config.contains("my-arm.toml"),
+        "{config}"
+    );
+    let elsewhere = tmp.path().join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let json: serde_json::Value = serde_json::from_str(
+        ok(&elsewhere, &["eval", "../run", "--episodes", "5", "--json"]).trim(),
+    )
+    .unwrap();
+    let rate = json["success_rate"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&rate), "{json}");
+    assert!(
+        json["mean_final_distance"].as_f64().unwrap() > 0.0,
+        "{json}"
+    );
+
+    // Replay: the URDF's links and visuals, the task's markers, grouped plots.
+    ok(
+        tmp.path(),
+        &["replay", "run", "--episodes", "1", "--out", "arm.rrd"],
+    );
+    let rerun = rerun_cli();
+    let rrd = tmp.path().join("arm.rrd");
+    rrd_verify(&rerun, &rrd);
+    let text = rrd_print(&rerun, &rrd);
+    for entity in [
+        "/world/robot/upper",
+        "/world/robot/upper/visual_0",
+        "/world/robot/hand",
+        "/world/robot/tip",
+        "/world/robot/joints",
+        "/world/task/goal",
+        "/world/task/end_effector",
+        "/world/task/end_effector_trail",
+        "/plots/actions/joint0",
+        "/plots/actions/joint2",
+        "/plots/reward/reward_dist",
+        "/plots/reward/reward_ctrl",
+        "/plots/task/distance",
+        "/plots/task/success",
+    ] {
+        assert!(
+            text.contains(entity),
+            "{entity} missing from rrd print:\n{text}"
+        );
+    }
+    assert!(
+        text.contains("Cylinders3D"),
+        "the links are drawn as cylinders"
+    );
+}
+
+/// Every bad spec file gets one error line naming the file and the key.
+#[test]
+fn bad_env_spec_files_name_the_file_and_the_key() {
+    let tmp = TempDir::new("badspec");
+    std::fs::copy(
+        repo().join("assets/urdf/planar3.urdf"),
+        tmp.path().join("planar3.urdf"),
+    )
+    .unwrap();
+    std::fs::write(
+        tmp.path().join("slider.urdf"),
+        r#"<robot name="s"><link name="a"/><link name="b"><inertial><mass value="1"/>
+<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+<joint name="spin" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+<limit effort="5" velocity="1"/></joint></robot>"#,
+    )
+    .unwrap();
+    std::fs::write(
+        tmp.path().join("rigid.urdf"),
+        r#"<robot name="r"><link name="a"/><link name="b"/><joint name="f" type="fixed"><parent link="a"/><child link="b"/></joint></robot>"#,
+    )
+    .unwrap();
+    let base = "id = \"t\"\nurdf = \"planar3.urdf\"\nend_effector = \"tip\"\n";
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "missing-urdf",
+            "id = \"t\"\nurdf = \"nope.urdf\"\nend_effector = \"tip\"\n",
+            &["urdf", "nope.urdf"],
+        ),
+        (
+            "no-link",
+            "id = \"t\"\nurdf = \"planar3.urdf\"\nend_effector = \"claw\"\n",
+            &["end_effector", "claw"],
+        ),
+        (
+            "no-joint",
+            &format!("{base}joints = [\"joint0\", \"wrist\"]\n"),
+            &["joints", "wrist"],
+        ),
+        (
+            "unlimited-position",
+            "id = \"t\"\nurdf = \"slider.urdf\"\nend_effector = \"b\"\ncontrol = \"position\"\nstiffness = 10\ndamping = 1\n",
+            &["control", "spin", "limits"],
+        ),
+        (
+            "zero-dof",
+            "id = \"t\"\nurdf = \"rigid.urdf\"\nend_effector = \"b\"\n",
+            &["urdf", "no movable joint"],
+        ),
+        (
+            "unknown-key",
+            &format!("{base}gravty = false\n"),
+            &["gravty", "unknown key"],
+        ),
+        (
+            "bad-control",
+            &format!("{base}control = \"velocity\"\n"),
+            &["control", "velocity"],
+        ),
+        (
+            "no-gains",
+            &format!("{base}control = \"position\"\n"),
+            &["stiffness", "missing"],
+        ),
+        ("bad-toml", "id = \"t\"\nurdf = \n", &["line 2"]),
+        (
+            "fixed-joint",
+            &format!("{base}joints = [\"tip_joint\"]\n"),
+            &["joints", "tip_joint", "fixed"],
+        ),
+    ];
+    for (name, text, needles) in cases {
+        let file = format!("{name}.toml");
+        std::fs::write(tmp.path().join(&file), text).unwrap();
+        let e = fails(tmp.path(), &["train", "--env-file", &file, "--steps", "10"]);
+        assert_eq!(e.trim().lines().count(), 1, "{name}: not one line: {e}");
+        assert!(e.contains(&file), "{name}: does not name the file: {e}");
+        for n in *needles {
+            assert!(e.contains(n), "{name}: does not say {n}: {e}");
+        }
+    }
+    assert!(!tmp.path().join("runs").exists());
+}
+
+/// A run folder of the first release (flat config.toml with `env = "pendulum"`, checkpoint
+/// format 1 without the env table) still evaluates and resumes.
+#[test]
+fn first_release_run_folders_still_load() {
+    let tmp = TempDir::new("oldrun");
+    train_tiny(tmp.path(), "run", &["--steps", "300"]);
+    let run = tmp.path().join("run");
+    // Write the folder back in the first release's layout.
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    let flat: String = config
+        .lines()
+        .filter(|l| !l.starts_with('[') && !l.starts_with("id ="))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(
+        run.join("config.toml"),
+        format!("env = \"pendulum\"\nreacher_substeps = 6\n{flat}"),
+    )
+    .unwrap();
+    let state_path = run.join("checkpoints/step-000000300/state.json");
+    let mut state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&state_path).unwrap()).unwrap();
+    let obj = state.as_object_mut().unwrap();
+    obj.remove("env");
+    obj.remove("action_low");
+    obj.remove("action_high");
+    obj.insert("format".into(), 1.into());
+    let cfg = obj.get_mut("config").unwrap().as_object_mut().unwrap();
+    cfg.insert("env".into(), "pendulum".into());
+    cfg.insert("reacher_substeps".into(), 6.into());
+    std::fs::write(&state_path, serde_json::to_vec_pretty(&state).unwrap()).unwrap();
+    std::fs::remove_file(run.join("run.json")).unwrap();
+
+    let json: serde_json::Value =
+        serde_json::from_str(ok(tmp.path(), &["eval", "run", "--episodes", "3", "--json"]).trim())
+            .unwrap();
+    assert_eq!(json["checkpoint_step"], 300);
+    let out = ok(
+        tmp.path(),
+        &["train", "--resume", "run", "--steps", "400", "--quiet"],
+    );
+    assert!(out.contains("done: 400 steps"), "{out}");
+    // A format from the future is refused, naming it.
+    let mut state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&state_path).unwrap()).unwrap();
+    state["format"] = 99.into();
+    std::fs::write(&state_path, serde_json::to_vec_pretty(&state).unwrap()).unwrap();
+    let e = fails(tmp.path(), &["eval", "run", "--checkpoint", "300"]);
+    assert!(e.contains("format 99"), "{e}");
 }

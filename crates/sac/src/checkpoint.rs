@@ -21,7 +21,6 @@ use crate::{Adam, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Trainer};
 /// Format 2 keeps the environment's config apart from the algorithm's (and the action bounds);
 /// format 1 (the first release) named the env inside the config and is converted on load.
 const FORMAT: u32 = 2;
-const FORMAT_U64: u64 = FORMAT as u64;
 const MODEL: &str = "model.safetensors";
 const OPTIMIZER: &str = "optimizer.safetensors";
 const REPLAY: &str = "replay.safetensors";
@@ -48,10 +47,11 @@ struct ReplayState {
     cursor: usize,
 }
 
+/// `state.json`; `C` is the config's type (a raw map when converting format 1).
 #[derive(Debug, Serialize, Deserialize)]
-struct CheckpointState {
+struct CheckpointStateOf<C> {
     format: u32,
-    config: SacConfig,
+    config: C,
     /// The environment (absent for a trainer built on a custom factory).
     #[serde(default)]
     env: Option<EnvConfig>,
@@ -77,6 +77,8 @@ struct CheckpointState {
     metrics_since_row: crate::trainer::Accumulator,
     files: BTreeMap<String, FileDigest>,
 }
+
+type CheckpointState = CheckpointStateOf<SacConfig>;
 
 fn fnv1a64(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -583,20 +585,28 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
             format!("cannot read: {e} (is this a sacsim checkpoint?)"),
         )
     })?;
-    let mut value: serde_json::Value = serde_json::from_slice(&text).map_err(|e| {
+    // Numbers are read from the text directly (never through `serde_json::Value`, which
+    // would round the generators' 128-bit states to f64).
+    #[derive(Deserialize)]
+    struct FormatOnly {
+        format: u32,
+    }
+    let corrupted = |e: serde_json::Error| {
         err(
             state_path,
             format!("corrupted or not a sacsim checkpoint: {e}"),
         )
-    })?;
-    let format = value.get("format").and_then(|f| f.as_u64());
-    match format {
-        Some(1) => {
+    };
+    let format = serde_json::from_slice::<FormatOnly>(&text)
+        .map_err(corrupted)?
+        .format;
+    let state: CheckpointState = match format {
+        FORMAT => serde_json::from_slice(&text).map_err(corrupted)?,
+        1 => {
             // Format 1 named the env inside the config (`env`, `reacher_substeps`).
-            let config = value
-                .get_mut("config")
-                .and_then(|c| c.as_object_mut())
-                .ok_or_else(|| err(state_path, "format 1 checkpoint without a config"))?;
+            let old: CheckpointStateOf<serde_json::Map<String, serde_json::Value>> =
+                serde_json::from_slice(&text).map_err(corrupted)?;
+            let mut config = old.config;
             let id = config
                 .remove("env")
                 .and_then(|v| v.as_str().map(str::to_string))
@@ -609,12 +619,31 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
                 env.params
                     .insert("substeps".into(), toml::Value::Integer(n));
             }
-            value["env"] =
-                serde_json::to_value(&env).map_err(|e| err(state_path, e.to_string()))?;
-            value["format"] = serde_json::Value::from(FORMAT);
+            let config: SacConfig =
+                serde_json::from_value(serde_json::Value::Object(config)).map_err(corrupted)?;
+            CheckpointStateOf {
+                format: FORMAT,
+                config,
+                env: Some(env),
+                action_low: old.action_low,
+                action_high: old.action_high,
+                obs_dim: old.obs_dim,
+                act_dim: old.act_dim,
+                env_steps: old.env_steps,
+                episodes: old.episodes,
+                updates: old.updates,
+                last_eval: old.last_eval,
+                log_alpha: old.log_alpha,
+                alpha_adam: old.alpha_adam,
+                adam_steps: old.adam_steps,
+                agent_rng: old.agent_rng,
+                venv: old.venv,
+                replay: old.replay,
+                metrics_since_row: old.metrics_since_row,
+                files: old.files,
+            }
         }
-        Some(FORMAT_U64) => {}
-        Some(f) => {
+        f => {
             return Err(err(
                 state_path,
                 format!(
@@ -622,19 +651,7 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
                 ),
             ));
         }
-        None => {
-            return Err(err(
-                state_path,
-                "corrupted or not a sacsim checkpoint: no format",
-            ));
-        }
-    }
-    let state: CheckpointState = serde_json::from_value(value).map_err(|e| {
-        err(
-            state_path,
-            format!("corrupted or not a sacsim checkpoint: {e}"),
-        )
-    })?;
+    };
     state
         .config
         .validate()

@@ -42,6 +42,6 @@ pub use mlp::{LinearShape, Mlp, MlpWorkspace};
 pub use replay::{Batch, ReplayBuffer, Transition};
 pub use sacsim_envs::SimRng;
 pub use trainer::{
-    Callback, EnvFactory, EvalResult, LogRow, Trainer, evaluate_policy, evaluate_with,
+    Actor, Callback, EnvFactory, EvalResult, LogRow, Trainer, evaluate_policy, evaluate_with,
     make_config_envs, scale_actions,
 };

@@ -591,11 +591,14 @@ pub fn evaluate_policy(
     )
 }
 
+/// A deterministic actor: `act(obs, rows, actions)` writes `rows` actions in `[-1, 1]`.
+pub type Actor<'a> = dyn FnMut(&[f64], usize, &mut [f32]) + 'a;
+
 /// [`evaluate_policy`] with any deterministic actor: `act(obs, rows, actions)` writes actions in
 /// `[-1, 1]` (e.g. a loaded [`crate::Policy`]). `updates` names the policy in a divergence error.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_with(
-    act: &mut dyn FnMut(&[f64], usize, &mut [f32]),
+    act: &mut Actor,
     venv: &mut VecEnv,
     episodes: usize,
     seed: u64,

@@ -301,6 +301,114 @@ struct Extras {
     has_limit: Vec<String>,
     /// Joint name -> soft limit.
     soft_limit: HashMap<String, SoftLimit>,
+    /// The elements directly inside `<robot>`, in file order.
+    top: Vec<TopElement>,
+    /// Things to tell the user (e.g. a transmission read as gear 1).
+    warnings: Vec<String>,
+}
+
+/// An element directly inside `<robot>`: where it is, for locating errors.
+struct TopElement {
+    tag: String,
+    name: String,
+    /// Byte range of the whole element.
+    start: usize,
+    end: usize,
+    line: usize,
+}
+
+/// 1-based line of byte `pos` of `text`.
+fn line_of(text: &str, pos: usize) -> usize {
+    text.as_bytes()[..pos.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// Numeric attributes urdf-rs reads, with how many numbers each holds.
+const NUMERIC_ATTRIBUTES: &[(&str, usize)] = &[
+    ("xyz", 3),
+    ("rpy", 3),
+    ("size", 3),
+    ("scale", 3),
+    ("rgba", 4),
+    ("radius", 1),
+    ("length", 1),
+    ("mass", 1),
+    ("ixx", 1),
+    ("ixy", 1),
+    ("ixz", 1),
+    ("iyy", 1),
+    ("iyz", 1),
+    ("izz", 1),
+    ("lower", 1),
+    ("upper", 1),
+    ("effort", 1),
+    ("velocity", 1),
+    ("damping", 1),
+    ("friction", 1),
+    ("multiplier", 1),
+    ("offset", 1),
+    ("soft_lower_limit", 1),
+    ("soft_upper_limit", 1),
+    ("k_position", 1),
+    ("k_velocity", 1),
+];
+
+/// Locates an error of the graph checks at the element it names: the last line among the links
+/// and joints whose names it quotes.
+fn locate_build_error(e: UrdfError, extras: &Extras) -> UrdfError {
+    let text = e.to_string();
+    let mut best: Option<usize> = None;
+    for el in &extras.top {
+        if el.name.is_empty() || !(el.tag == "link" || el.tag == "joint") {
+            continue;
+        }
+        let quoted = [format!("'{}'", el.name), format!("\"{}\"", el.name)];
+        if quoted.iter().any(|q| text.contains(q.as_str())) {
+            best = Some(best.map_or(el.line, |b| b.max(el.line)));
+        }
+    }
+    match best {
+        Some(l) => e.at_line(l),
+        None => e.at_line(extras.top.first().map_or(1, |t| t.line)),
+    }
+}
+
+/// urdf-rs refused the file: find the first element directly inside `<robot>` that it refuses
+/// on its own, and say where.
+fn locate_parse_error(text: &str, path: &Path, extras: &Extras, message: String) -> UrdfError {
+    for el in &extras.top {
+        let piece = &text[el.start..el.end];
+        let alone = format!("<robot name=\"probe\">{piece}</robot>");
+        if let Err(e) = urdf_rs::read_from_string(&alone) {
+            let what = if el.name.is_empty() {
+                format!("<{}>", el.tag)
+            } else {
+                format!("<{} name=\"{}\">", el.tag, el.name)
+            };
+            return UrdfError::Located {
+                path: path.to_path_buf(),
+                line: el.line,
+                message: format!("{what}: {}", urdf_rs_message(&e)),
+            };
+        }
+    }
+    UrdfError::Located {
+        path: path.to_path_buf(),
+        line: 1,
+        message: format!(
+            "<robot>: {}",
+            message.strip_prefix("custom: ").unwrap_or(&message)
+        ),
+    }
+}
+
+/// urdf-rs's message without its `custom: ` prefix.
+fn urdf_rs_message(e: &urdf_rs::UrdfError) -> String {
+    let m = e.to_string();
+    m.strip_prefix("custom: ").unwrap_or(&m).to_string()
 }
 
 impl RobotDescription {
@@ -322,12 +430,17 @@ impl RobotDescription {
         base_dir: &Path,
     ) -> Result<Self, UrdfError> {
         let path = source.as_ref().to_path_buf();
-        let extras = scan_xml(text, &path)?;
-        let urdf = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
-        build(urdf, extras, path, base_dir)
+        let mut line = 1;
+        let mut extras = scan_xml(text, &path, &mut line).map_err(|e| e.at_line(line))?;
+        let urdf = match urdf_rs::read_from_string(text) {
+            Ok(u) => u,
+            Err(e) => return Err(locate_parse_error(text, &path, &extras, e.to_string())),
+        };
+        let warnings = std::mem::take(&mut extras.warnings);
+        let mut d =
+            build(urdf, &extras, path, base_dir).map_err(|e| locate_build_error(e, &extras))?;
+        d.warnings.splice(0..0, warnings);
+        Ok(d)
     }
 
     /// Number of degrees of freedom (movable joints).
@@ -448,8 +561,9 @@ fn parse_soft_limit(e: &BytesStart, path: &Path, context: &str) -> Result<SoftLi
 
 /// One pass over the XML: well-formedness, non-finite numbers, joint types, and the elements
 /// `urdf-rs` drops (`<transmission>`, `<sacsim:armature>`, presence of `<limit>`).
-fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
+fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfError> {
     let mut reader = quick_xml::Reader::from_str(text);
+    let mut top_start: Option<(usize, usize, String, String)> = None;
     let mut stack: Vec<String> = Vec::new();
     let mut tags: Vec<String> = Vec::new();
     let mut extras = Extras::default();
@@ -458,13 +572,34 @@ fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
     let mut transmission_gear: Option<f64> = None;
     let mut in_reduction = false;
     loop {
-        let event = reader.read_event().map_err(|e| UrdfError::Parse {
-            path: path.to_path_buf(),
-            message: format!("at byte {}: {e}", reader.error_position()),
+        let before = reader.buffer_position() as usize;
+        let event = reader.read_event().map_err(|e| {
+            *line = line_of(text, reader.error_position() as usize);
+            UrdfError::Parse {
+                path: path.to_path_buf(),
+                message: format!("not well-formed XML: {e}"),
+            }
         })?;
+        *line = line_of(text, before);
+        let after = reader.buffer_position() as usize;
         match event {
             Event::Start(ref e) | Event::Empty(ref e) => {
                 let here = start_description(e);
+                if stack.len() == 1 {
+                    let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                    let name = attribute(e, "name").unwrap_or_default();
+                    if matches!(event, Event::Empty(_)) {
+                        extras.top.push(TopElement {
+                            tag,
+                            name,
+                            start: before,
+                            end: after,
+                            line: *line,
+                        });
+                    } else {
+                        top_start = Some((before, *line, tag, name));
+                    }
+                }
                 let context = element_context(&stack, &here);
                 let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
                 for a in e.attributes() {
@@ -477,6 +612,38 @@ fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
                         continue;
                     }
                     let value = String::from_utf8_lossy(&a.value).into_owned();
+                    if value.contains("$(") || value.contains("${") {
+                        return Err(UrdfError::Invalid {
+                            path: path.to_path_buf(),
+                            element: format!("<{context}>"),
+                            message: format!(
+                                "'{key}' is \"{value}\", an unexpanded xacro expression: run xacro first (xacro robot.urdf.xacro > robot.urdf)"
+                            ),
+                        });
+                    }
+                    if let Some((_, count)) = NUMERIC_ATTRIBUTES.iter().find(|(k, _)| *k == key) {
+                        let tokens: Vec<&str> = value.split_whitespace().collect();
+                        if let Some(bad) = tokens.iter().find(|t| t.parse::<f64>().is_err()) {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: format!("<{context}>"),
+                                message: format!(
+                                    "'{key}' is \"{value}\": \"{bad}\" is not a number"
+                                ),
+                            });
+                        }
+                        if tokens.len() != *count {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: format!("<{context}>"),
+                                message: format!(
+                                    "'{key}' is \"{value}\": expected {count} number{}, found {}",
+                                    if *count == 1 { "" } else { "s" },
+                                    tokens.len()
+                                ),
+                            });
+                        }
+                    }
                     if value.split_whitespace().any(is_non_finite_token) {
                         return Err(UrdfError::NotFinite {
                             path: path.to_path_buf(),
@@ -568,17 +735,35 @@ fn scan_xml(text: &str, path: &Path) -> Result<Extras, UrdfError> {
             Event::Text(t) if in_reduction => {
                 let raw = String::from_utf8_lossy(t.as_ref()).into_owned();
                 let context = element_context(&stack, "");
-                transmission_gear = Some(parse_number(
-                    &raw,
-                    path,
-                    context.trim_end_matches("> <"),
-                    "mechanicalReduction",
-                )?);
+                let context = context.trim_end_matches("> <");
+                match raw.trim().parse::<f64>() {
+                    Ok(g) if g.is_finite() => transmission_gear = Some(g),
+                    _ => {
+                        // Bullet and MuJoCo ignore transmissions: warn and keep a gear of 1.
+                        extras.warnings.push(format!(
+                            "line {}: <{context}> is \"{}\", not a number: gear 1 is used",
+                            *line,
+                            raw.trim()
+                        ));
+                        transmission_gear = Some(1.0);
+                    }
+                }
             }
             Event::End(e) => {
                 let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
                 stack.pop();
                 tags.pop();
+                if stack.len() == 1
+                    && let Some((start, l, tag, name)) = top_start.take()
+                {
+                    extras.top.push(TopElement {
+                        tag,
+                        name,
+                        start,
+                        end: after,
+                        line: l,
+                    });
+                }
                 match tag.as_str() {
                     "joint" if stack.len() == 1 => current_joint = None,
                     "mechanicalReduction" => in_reduction = false,
@@ -643,7 +828,7 @@ pub fn resolve_resource(filename: &str, base_dir: &Path) -> PathBuf {
 
 fn build(
     mut urdf: urdf_rs::Robot,
-    extras: Extras,
+    extras: &Extras,
     path: PathBuf,
     base_dir: &Path,
 ) -> Result<RobotDescription, UrdfError> {

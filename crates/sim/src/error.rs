@@ -80,6 +80,16 @@ pub enum UrdfError {
         /// Which link or joint breaks it (a cycle, a second parent, a second root).
         message: String,
     },
+    /// Any of the above, located: the line of the element at fault.
+    #[error("{path}: line {line}: {message}")]
+    Located {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the element at fault.
+        line: usize,
+        /// What was wrong, naming the element.
+        message: String,
+    },
     /// A value is out of its allowed range or an element is malformed.
     #[error("{path}: {element}: {message}")]
     Invalid {
@@ -90,6 +100,47 @@ pub enum UrdfError {
         /// What was expected.
         message: String,
     },
+}
+
+impl UrdfError {
+    /// The file it is about.
+    pub fn path(&self) -> Option<&std::path::Path> {
+        match self {
+            UrdfError::Io { path, .. }
+            | UrdfError::Parse { path, .. }
+            | UrdfError::UnknownJointType { path, .. }
+            | UrdfError::UnsupportedJointType { path, .. }
+            | UrdfError::NotFinite { path, .. }
+            | UrdfError::MissingLink { path, .. }
+            | UrdfError::NotATree { path, .. }
+            | UrdfError::Located { path, .. }
+            | UrdfError::Invalid { path, .. } => Some(path),
+        }
+    }
+
+    /// The line it is located at, if it is.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            UrdfError::Located { line, .. } => Some(*line),
+            _ => None,
+        }
+    }
+
+    /// This error located at `line` (an error already located keeps its line).
+    pub fn at_line(self, line: usize) -> UrdfError {
+        if matches!(self, UrdfError::Located { .. } | UrdfError::Io { .. }) {
+            return self;
+        }
+        let path = self.path().map(|p| p.to_path_buf()).unwrap_or_default();
+        let full = self.to_string();
+        let prefix = format!("{}: ", path.display());
+        let message = full.strip_prefix(&prefix).unwrap_or(&full).to_string();
+        UrdfError::Located {
+            path,
+            line,
+            message,
+        }
+    }
 }
 
 /// A bad argument to a [`crate::Simulation`] call.

@@ -22,6 +22,10 @@ fn message(r: Result<RobotDescription, UrdfError>) -> String {
         m.contains("robot.urdf"),
         "error does not name the file: {m}"
     );
+    assert!(
+        e.line().is_some() && m.contains("line "),
+        "error does not say where: {m}"
+    );
     m
 }
 
@@ -222,4 +226,194 @@ fn bad_soft_limits_are_refused_with_their_element() {
     assert_eq!(s.impedance(0.002), 0.95);
     assert!((s.impedance(0.0005) - 0.925).abs() < 1e-12);
     assert!((s.impedance(0.00025) - (0.9 + 0.05 * 0.125)).abs() < 1e-12);
+}
+
+#[test]
+fn unexpanded_xacro_is_refused_with_the_line_and_a_hint() {
+    let text = two_links(
+        "<joint name=\"j\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/>\n<origin xyz=\"$(optenv HUSKY_IMU_XYZ 0.19 0 0.149)\"/></joint>",
+    );
+    let m = message(load(&text));
+    assert!(
+        m.contains("line 3") && m.contains("<origin") && m.contains("xacro"),
+        "{m}"
+    );
+}
+
+#[test]
+fn a_mechanical_reduction_that_is_not_a_number_is_gear_1_with_a_warning() {
+    let text = two_links(
+        r#"<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint>
+<transmission name="t"><type>transmission_interface/SimpleTransmission</type>
+<joint name="j"/><actuator name="m"><mechanicalReduction>reduction</mechanicalReduction></actuator></transmission>"#,
+    );
+    let d = load(&text).unwrap();
+    assert_eq!(d.joints[0].gear, 1.0);
+    assert!(
+        d.warnings.iter().any(|w| w.contains("line 4")
+            && w.contains("mechanicalReduction")
+            && w.contains("gear 1")),
+        "{:?}",
+        d.warnings
+    );
+}
+
+#[test]
+fn a_missing_mesh_costs_its_visual_with_a_warning() {
+    let text = r#"<robot name="r"><link name="a"><visual><geometry><mesh filename="package://arm/meshes/gone.stl"/></geometry></visual>
+<visual><geometry><box size="1 1 1"/></geometry></visual></link></robot>"#;
+    let d = load(text).unwrap();
+    assert_eq!(d.links[0].visuals.len(), 1, "the box stays");
+    assert!(
+        d.warnings
+            .iter()
+            .any(|w| w.contains("gone.stl") && w.contains("not found")),
+        "{:?}",
+        d.warnings
+    );
+}
+
+#[test]
+fn package_paths_resolve_through_the_search_path_and_the_ancestors() {
+    let root = std::env::temp_dir().join(format!("sacsim-pkg-{}", std::process::id()));
+    let pkg = root.join("share").join("myarm");
+    std::fs::create_dir_all(pkg.join("meshes")).unwrap();
+    std::fs::create_dir_all(pkg.join("urdf")).unwrap();
+    std::fs::write(
+        pkg.join("meshes").join("link.stl"),
+        b"solid x\nendsolid x\n",
+    )
+    .unwrap();
+    // Up from the URDF's folder: <ancestor named myarm>/meshes/link.stl.
+    let found = sacsim_sim::resolve_resource("package://myarm/meshes/link.stl", &pkg.join("urdf"));
+    assert_eq!(found, pkg.join("meshes").join("link.stl"));
+    assert!(found.is_file(), "{}", found.display());
+    // Through SACSIM_PACKAGE_PATH from anywhere.
+    let elsewhere = root.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    // SAFETY: this test alone reads and writes the variable.
+    unsafe { std::env::set_var("SACSIM_PACKAGE_PATH", root.join("share")) };
+    let found = sacsim_sim::resolve_resource("package://myarm/meshes/link.stl", &elsewhere);
+    unsafe { std::env::remove_var("SACSIM_PACKAGE_PATH") };
+    assert_eq!(found, pkg.join("meshes").join("link.stl"));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A small deterministic generator for the mutations.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// One mutation of a robot file: a bad number, a missing, duplicated or truncated element, a
+/// dropped attribute, a xacro expression.
+fn mutate(base: &str, rng: &mut Lcg) -> String {
+    let lines: Vec<&str> = base.lines().collect();
+    let mut lines: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+    let k = rng.below(lines.len());
+    let bad_numbers = [
+        "abc", "1 2", "", "1e999", "nan", "1,2,3", "0 0 0 0", "--1", "0x10",
+    ];
+    match rng.below(7) {
+        0 => {
+            // Replace an attribute value with a bad number.
+            let l = &lines[k];
+            if let Some(i) = l.find("=\"")
+                && let Some(j) = l[i + 2..].find('"')
+            {
+                let bad = bad_numbers[rng.below(bad_numbers.len())];
+                lines[k] = format!("{}{}{}", &l[..i + 2], bad, &l[i + 2 + j..]);
+            }
+        }
+        1 => {
+            lines.remove(k);
+        }
+        2 => {
+            let l = lines[k].clone();
+            lines.insert(k, l);
+        }
+        3 => {
+            let text = lines.join("\n");
+            let cut = rng.below(text.len());
+            return text[..cut].to_string();
+        }
+        4 => {
+            // Drop one attribute.
+            let l = lines[k].clone();
+            if let Some(i) = l.find(" ")
+                && let Some(j) = l[i..].find("\" ")
+            {
+                lines[k] = format!("{}{}", &l[..i], &l[i + j + 1..]);
+            }
+        }
+        5 => {
+            let l = lines[k].clone();
+            if let Some(i) = l.find("=\"") {
+                lines[k] = format!("{}$(find arm){}", &l[..i + 2], &l[i + 2..]);
+            }
+        }
+        _ => {
+            // Replace a tag name.
+            let l = lines[k].clone();
+            lines[k] = l
+                .replacen("<link", "<lnk", 1)
+                .replacen("<origin", "<orign", 1);
+        }
+    }
+    lines.join("\n")
+}
+
+/// 300 mutated robot files: loading never panics, and every refusal names the file and the line.
+#[test]
+fn mutated_robot_files_never_panic_and_every_refusal_says_where() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/urdf");
+    let bases: Vec<String> = ["reacher.urdf", "arm7.urdf", "planar3.urdf"]
+        .iter()
+        .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
+        .collect();
+    let mut rng = Lcg(12345);
+    let (mut refused, mut loaded) = (0, 0);
+    for i in 0..300 {
+        let text = mutate(&bases[i % bases.len()], &mut rng);
+        let outcome = std::panic::catch_unwind(|| {
+            let r = load(&text);
+            if let Ok(d) = &r {
+                // What loads also builds and steps.
+                if let Ok(mut sim) =
+                    sacsim_sim::Simulation::new(d.clone(), sacsim_sim::SimParameters::default())
+                {
+                    let zeros = vec![0.0; sim.dof()];
+                    sim.step(&zeros).unwrap();
+                }
+            }
+            r.map(|_| ()).map_err(|e| (e.to_string(), e.line()))
+        });
+        match outcome {
+            Err(_) => panic!("mutation {i} panicked:\n{text}"),
+            Ok(Ok(())) => loaded += 1,
+            Ok(Err((m, line))) => {
+                refused += 1;
+                assert!(m.contains("robot.urdf"), "mutation {i}: no file in: {m}");
+                assert!(
+                    line.is_some() && m.contains("line "),
+                    "mutation {i}: no line in: {m}\n{text}"
+                );
+            }
+        }
+    }
+    eprintln!("{refused} refused, {loaded} loaded");
+    assert!(
+        refused > 100,
+        "the mutations must break most files: {refused} refused"
+    );
 }
