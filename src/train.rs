@@ -95,13 +95,14 @@ pub fn resolve_config(args: &TrainArgs) -> Result<RunConfig> {
         && (file_env.id != env.id || file_env.file.is_some() != env.file.is_some())
     {
         bail!(
-            "--config {source} is for env {}, but {} was given",
+            "--config {source} is for env {}, but {} {} was given",
             file_env.id,
             if args.env_file.is_some() {
                 "--env-file"
             } else {
                 "--env"
-            }
+            },
+            env.id
         );
     }
     if let Some((_, _, Some(file_env), _)) = &file_config

@@ -889,17 +889,35 @@ fn first_release_run_folders_still_load() {
     )
     .unwrap();
     let state_path = run.join("checkpoints/step-000000300/state.json");
-    let mut state: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&state_path).unwrap()).unwrap();
-    let obj = state.as_object_mut().unwrap();
-    obj.remove("env");
-    obj.remove("action_low");
-    obj.remove("action_high");
-    obj.insert("format".into(), 1.into());
-    let cfg = obj.get_mut("config").unwrap().as_object_mut().unwrap();
-    cfg.insert("env".into(), "pendulum".into());
-    cfg.insert("reacher_substeps".into(), 6.into());
-    std::fs::write(&state_path, serde_json::to_vec_pretty(&state).unwrap()).unwrap();
+    // Edited as text: the generators' 128-bit states do not survive a `serde_json::Value`.
+    let text = std::fs::read_to_string(&state_path).unwrap();
+    let mut old = String::new();
+    let mut skipping = false;
+    for line in text.lines() {
+        if line.starts_with("  \"") {
+            skipping = ["  \"env\":", "  \"action_low\":", "  \"action_high\":"]
+                .iter()
+                .any(|k| line.starts_with(k));
+        }
+        if skipping {
+            continue;
+        }
+        if line.starts_with("  \"format\":") {
+            old.push_str("  \"format\": 1,\n");
+        } else if line.starts_with("  \"config\": {") {
+            old.push_str(
+                "  \"config\": {\n    \"env\": \"pendulum\",\n    \"reacher_substeps\": 6,\n",
+            );
+        } else {
+            old.push_str(line);
+            old.push('\n');
+        }
+    }
+    assert!(
+        !old.contains("action_low") && old.contains("\"format\": 1,"),
+        "{old}"
+    );
+    std::fs::write(&state_path, old).unwrap();
     std::fs::remove_file(run.join("run.json")).unwrap();
 
     let json: serde_json::Value =
@@ -912,10 +930,12 @@ fn first_release_run_folders_still_load() {
     );
     assert!(out.contains("done: 400 steps"), "{out}");
     // A format from the future is refused, naming it.
-    let mut state: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&state_path).unwrap()).unwrap();
-    state["format"] = 99.into();
-    std::fs::write(&state_path, serde_json::to_vec_pretty(&state).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&state_path).unwrap();
+    std::fs::write(
+        &state_path,
+        text.replace("\"format\": 1,", "\"format\": 99,"),
+    )
+    .unwrap();
     let e = fails(tmp.path(), &["eval", "run", "--checkpoint", "300"]);
     assert!(e.contains("format 99"), "{e}");
 }

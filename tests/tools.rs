@@ -223,12 +223,33 @@ fn bench_commands_print_json_lines() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(rows.len(), 2 * (1 + 4 * 2));
+    // Every registered env: one single-env row and 4 batch sizes x 2 thread counts.
+    let ids = ["pendulum", "reacher", "reach-arm7", "reach-planar3"];
+    assert_eq!(rows.len(), ids.len() * (1 + 4 * 2));
     for r in &rows {
         for k in ["env", "num_envs", "threads", "steps_per_sec"] {
             assert!(r.get(k).is_some(), "{k} missing from {r}");
         }
     }
+    for id in ids {
+        assert_eq!(rows.iter().filter(|r| r["env"] == id).count(), 9, "{id}");
+    }
+    // One env by id, with a parameter.
+    let out = ok(
+        tmp.path(),
+        &[
+            "bench",
+            "envs",
+            "--env",
+            "reach-arm7",
+            "--set",
+            "env.substeps=1",
+            "--repeats",
+            "1",
+            "--json",
+        ],
+    );
+    assert_eq!(out.lines().count(), 9, "{out}");
     // The fidelity table's rows: one per case, then the summary of the setting.
     let out = ok(
         tmp.path(),

@@ -965,10 +965,18 @@ fn build(
             visuals.push(Visual {
                 geometry,
                 origin: Transform::from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0),
+                // A visual's own colour, else that of the robot-level material it names.
                 rgba: v
                     .material
                     .as_ref()
-                    .and_then(|m| m.color.as_ref())
+                    .and_then(|m| {
+                        m.color.as_ref().or_else(|| {
+                            urdf.materials
+                                .iter()
+                                .find(|t| t.name == m.name)
+                                .and_then(|t| t.color.as_ref())
+                        })
+                    })
                     .map(|c| c.rgba.0.map(|x| x as f32)),
             });
         }

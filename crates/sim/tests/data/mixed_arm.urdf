@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- A test arm with every supported joint type, a mimic joint, and mesh geometry referenced
-     relative to this file (the mesh file itself is absent: it is only a path for rendering). -->
+     relative to this file (meshes/base.stl, one triangle: a path for rendering). -->
 <robot name="mixed_arm" xmlns:sacsim="urn:sacsim">
   <link name="world"/>
   <link name="base">
