@@ -183,7 +183,7 @@ impl Callback for TrainCallback {
 
     fn on_log(&mut self, row: &LogRow) -> ControlFlow<()> {
         if let Err(e) = self.metrics.row(&run_dir::metrics_line(row)) {
-            self.write_error = Some(e);
+            self.write_error = Some(e.into());
             return ControlFlow::Break(());
         }
         self.progress.log(row, self.total);
@@ -205,7 +205,7 @@ impl Callback for TrainCallback {
 
     fn on_eval(&mut self, r: &EvalResult) -> ControlFlow<()> {
         if let Err(e) = self.evals.row(&run_dir::eval_line(r)) {
-            self.write_error = Some(e);
+            self.write_error = Some(e.into());
             return ControlFlow::Break(());
         }
         self.progress.eval(r);

@@ -160,6 +160,12 @@ impl VecEnv {
 
     /// Resets every copy, copy `i` with seed `derive_seed(seed, i)`.
     pub fn reset(&mut self, seed: u64) -> &[f64] {
+        self.reset_with(Some(seed))
+    }
+
+    /// Resets every copy: with `Some(seed)` as [`VecEnv::reset`], with `None` each copy
+    /// continuing its own generator's stream (Gymnasium's `reset(seed=None)`).
+    pub fn reset_with(&mut self, seed: Option<u64>) -> &[f64] {
         let d = self.obs_dim;
         for (i, (env, obs)) in self
             .envs
@@ -167,7 +173,7 @@ impl VecEnv {
             .zip(self.obs.chunks_exact_mut(d))
             .enumerate()
         {
-            env.reset_into(Some(derive_seed(seed, i as u64)), obs);
+            env.reset_into(seed.map(|s| derive_seed(s, i as u64)), obs);
         }
         self.returns.fill(0.0);
         self.lengths.fill(0);

@@ -27,6 +27,9 @@ pub enum SacError {
     /// The environment refused something.
     #[error(transparent)]
     Env(#[from] sacsim_envs::EnvError),
+    /// A run folder could not be created, read or written (the message names it).
+    #[error("{0}")]
+    RunFolder(String),
     /// A checkpoint could not be written or read.
     #[error("checkpoint {path}: {message}")]
     Checkpoint {

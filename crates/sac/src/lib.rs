@@ -27,6 +27,7 @@ pub mod losses;
 mod mlp;
 pub mod policy;
 mod replay;
+pub mod run_folder;
 mod simd;
 mod trainer;
 
