@@ -1,0 +1,115 @@
+"""`python -m sacsim.bench`: sacsim's Reacher from Python beside Gymnasium's MuJoCo Reacher-v5,
+measured in the same run, and the Python call's overhead over the Rust `VecEnv` step.
+
+Needs `gymnasium[mujoco]` for the reference (`pip install "gymnasium[mujoco]"`). Each figure is
+the median of `--repeats` timed runs; the contenders alternate within each repeat.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import numpy as np
+
+import sacsim
+from sacsim import _sacsim
+
+
+def _single_rate(env, actions: np.ndarray, steps: int) -> float:
+    env.reset(seed=0)
+    t = time.perf_counter()
+    for k in range(steps):
+        _, _, terminated, truncated, _ = env.step(actions[k % len(actions)])
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - t)
+
+
+def _vec_rate(venv, actions: np.ndarray, steps: int) -> float:
+    venv.reset(seed=0)
+    t = time.perf_counter()
+    for k in range(steps):
+        venv.step(actions[k % len(actions)])
+    return steps * venv.num_envs / (time.perf_counter() - t)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(prog="python -m sacsim.bench", description=__doc__)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--steps", type=int, default=20_000, help="single-env steps per repeat")
+    p.add_argument("--vec-steps", type=int, default=1_000, help="vectorised steps per repeat")
+    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--json", action="store_true", help="one JSON object")
+    args = p.parse_args(argv)
+
+    import gymnasium
+
+    try:
+        ref_single = gymnasium.make("Reacher-v5")
+    except Exception as e:  # noqa: BLE001 - the message says what to install
+        raise SystemExit(f"Gymnasium's Reacher-v5 is not available ({e}): pip install \"gymnasium[mujoco]\"")
+    rng = np.random.default_rng(0)
+    n, threads = args.num_envs, args.threads
+    single_actions = rng.uniform(-1, 1, size=(997, 2))
+    vec_actions = rng.uniform(-1, 1, size=(97, n, 2))
+    ours_single = sacsim.make("reacher")
+    ours_gym = gymnasium.make("sacsim/reacher-v0")
+    ours_vec = sacsim.make_vec("reacher", n, threads=threads)
+    ref_vec = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("Reacher-v5") for _ in range(n)])
+    fixed = vec_actions[0]
+
+    rows: dict[str, list[float]] = {k: [] for k in ["sacsim_single", "sacsim_single_gym_make", "gymnasium_single", "sacsim_vec", "gymnasium_sync_vec", "python_vec_s", "rust_vec_s"]}
+    for _ in range(args.repeats):
+        rows["sacsim_single"].append(_single_rate(ours_single, single_actions, args.steps))
+        rows["gymnasium_single"].append(_single_rate(ref_single, single_actions, args.steps // 4))
+        rows["sacsim_single_gym_make"].append(_single_rate(ours_gym, single_actions, args.steps))
+        rows["sacsim_vec"].append(_vec_rate(ours_vec, vec_actions, args.vec_steps))
+        rows["gymnasium_sync_vec"].append(_vec_rate(ref_vec, vec_actions, max(args.vec_steps // 20, 20)))
+        # The overhead: the same fixed actions, the Python call against the Rust loop alone.
+        ours_vec.reset(seed=0)
+        t = time.perf_counter()
+        for _ in range(args.vec_steps):
+            ours_vec.step(fixed)
+        rows["python_vec_s"].append((time.perf_counter() - t) / args.vec_steps)
+        rows["rust_vec_s"].append(_sacsim.time_rust_vec_step(n, threads, fixed, args.vec_steps, 0, "reacher"))
+    med = {k: statistics.median(v) for k, v in rows.items()}
+    # Overhead per repeat (same repeat, back to back), then the median.
+    overheads = [py / rs - 1.0 for py, rs in zip(rows["python_vec_s"], rows["rust_vec_s"])]
+    result = {
+        "machine": platform.processor() or platform.machine(),
+        "repeats": args.repeats,
+        "num_envs": n,
+        "threads": threads,
+        "sacsim_single_steps_per_s": med["sacsim_single"],
+        "sacsim_single_gymnasium_make_steps_per_s": med["sacsim_single_gym_make"],
+        "gymnasium_reacher_v5_steps_per_s": med["gymnasium_single"],
+        "single_ratio": med["sacsim_single"] / med["gymnasium_single"],
+        "single_ratio_through_gymnasium_make": med["sacsim_single_gym_make"] / med["gymnasium_single"],
+        "sacsim_vec_env_steps_per_s": med["sacsim_vec"],
+        "gymnasium_sync_vec_env_steps_per_s": med["gymnasium_sync_vec"],
+        "vec_ratio": med["sacsim_vec"] / med["gymnasium_sync_vec"],
+        "python_vec_step_us": med["python_vec_s"] * 1e6,
+        "rust_vec_step_us": med["rust_vec_s"] * 1e6,
+        "python_overhead": statistics.median(overheads),
+    }
+    if args.json:
+        print(json.dumps(result))
+        return
+    print(f"Reacher from Python, median of {args.repeats} repeats (contenders alternate in each repeat)")
+    print(f"  one env, random actions:   sacsim.make {med['sacsim_single']:>10.0f} steps/s   "
+          f"gymnasium.make('sacsim/reacher-v0') {med['sacsim_single_gym_make']:>10.0f}   "
+          f"gymnasium.make('Reacher-v5') (MuJoCo) {med['gymnasium_single']:>8.0f}   "
+          f"ratio {result['single_ratio']:.1f}x ({result['single_ratio_through_gymnasium_make']:.1f}x through gymnasium.make)")
+    print(f"  {n} copies, {threads} threads:  sacsim.make_vec {med['sacsim_vec']:>10.0f} env-steps/s   "
+          f"SyncVectorEnv of {n} Reacher-v5 {med['gymnasium_sync_vec']:>8.0f}   ratio {result['vec_ratio']:.1f}x")
+    print(f"  Python call over the Rust VecEnv step ({n} copies): {result['python_vec_step_us']:.1f} us vs "
+          f"{result['rust_vec_step_us']:.1f} us: overhead {100 * result['python_overhead']:.1f}%")
+
+
+if __name__ == "__main__":
+    main()
