@@ -22,6 +22,84 @@ pub enum ArmControl {
     },
 }
 
+/// The link index of the end effector, or the error naming the links there are.
+pub(crate) fn end_effector_index(
+    description: &RobotDescription,
+    name: &str,
+    err: &dyn Fn(&str, String) -> EnvError,
+) -> Result<usize, EnvError> {
+    description.link_index(name).ok_or_else(|| {
+        err(
+            "end_effector",
+            format!(
+                "no link '{name}' in {} (links: {})",
+                description.path.display(),
+                description
+                    .links
+                    .iter()
+                    .map(|l| l.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    })
+}
+
+/// The DoF indices of the actuated joints named `joints` (`None`: every movable joint), or the
+/// error naming the bad one: unknown, fixed, listed twice; no movable joint at all.
+pub(crate) fn actuated_joints(
+    description: &RobotDescription,
+    joints: Option<&[String]>,
+    err: &dyn Fn(&str, String) -> EnvError,
+) -> Result<Vec<usize>, EnvError> {
+    let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
+    if movable.is_empty() {
+        return Err(err(
+            "urdf",
+            format!(
+                "{} has no movable joint: expected at least one degree of freedom",
+                description.path.display()
+            ),
+        ));
+    }
+    let Some(names) = joints else {
+        return Ok((0..movable.len()).collect());
+    };
+    if names.is_empty() {
+        return Err(err(
+            "joints",
+            "is empty: expected at least one joint".into(),
+        ));
+    }
+    let mut out = Vec::new();
+    for n in names {
+        let Some(i) = movable.iter().position(|j| &j.name == n) else {
+            let fixed = description.joints.iter().any(|j| &j.name == n);
+            return Err(err(
+                "joints",
+                if fixed {
+                    format!("joint '{n}' is fixed: expected a movable joint")
+                } else {
+                    format!(
+                        "no movable joint '{n}' in {} (movable joints: {})",
+                        description.path.display(),
+                        movable
+                            .iter()
+                            .map(|j| j.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                },
+            ));
+        };
+        if out.contains(&i) {
+            return Err(err("joints", format!("joint '{n}' is listed twice")));
+        }
+        out.push(i);
+    }
+    Ok(out)
+}
+
 /// An arm from a URDF with an end effector and actuated joints.
 #[derive(Debug)]
 pub struct Arm {
@@ -53,68 +131,9 @@ impl Arm {
         control: ArmControl,
         err: &dyn Fn(&str, String) -> EnvError,
     ) -> Result<Self, EnvError> {
-        let ee_link = description.link_index(end_effector).ok_or_else(|| {
-            err(
-                "end_effector",
-                format!(
-                    "no link '{end_effector}' in {} (links: {})",
-                    description.path.display(),
-                    description
-                        .links
-                        .iter()
-                        .map(|l| l.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-        })?;
+        let ee_link = end_effector_index(&description, end_effector, err)?;
+        let actuated = actuated_joints(&description, joints, err)?;
         let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
-        if movable.is_empty() {
-            return Err(err(
-                "urdf",
-                format!(
-                    "{} has no movable joint: expected at least one degree of freedom",
-                    description.path.display()
-                ),
-            ));
-        }
-        let actuated: Vec<usize> = match joints {
-            None => (0..movable.len()).collect(),
-            Some(names) => {
-                if names.is_empty() {
-                    return Err(err(
-                        "joints",
-                        "is empty: expected at least one joint".into(),
-                    ));
-                }
-                let mut out = Vec::new();
-                for n in names {
-                    let Some(i) = movable.iter().position(|j| &j.name == n) else {
-                        let fixed = description.joints.iter().any(|j| &j.name == n);
-                        return Err(err(
-                            "joints",
-                            if fixed {
-                                format!("joint '{n}' is fixed: expected a movable joint")
-                            } else {
-                                format!(
-                                    "no movable joint '{n}' (movable joints: {})",
-                                    movable
-                                        .iter()
-                                        .map(|j| j.name.as_str())
-                                        .collect::<Vec<_>>()
-                                        .join(", ")
-                                )
-                            },
-                        ));
-                    };
-                    if out.contains(&i) {
-                        return Err(err("joints", format!("joint '{n}' is listed twice")));
-                    }
-                    out.push(i);
-                }
-                out
-            }
-        };
         let ranges: Vec<[f64; 2]> = actuated
             .iter()
             .map(|&i| [movable[i].lower, movable[i].upper])

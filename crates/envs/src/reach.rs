@@ -355,21 +355,8 @@ pub fn parse_spec(
     let urdf = r.required_string("urdf", "the robot's URDF file, relative to the spec file")?;
     let description = load_urdf(&r, &urdf, spec_dir, embedded)?;
     let end_effector = r.required_string("end_effector", "the name of the end-effector link")?;
-    if description.link_index(&end_effector).is_none() {
-        return Err(r.bad(
-            "end_effector",
-            format!(
-                "no link '{end_effector}' in {} (links: {})",
-                description.path.display(),
-                description
-                    .links
-                    .iter()
-                    .map(|l| l.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        ));
-    }
+    let err = |key: &str, message: String| r.bad(key, message);
+    crate::arm::end_effector_index(&description, &end_effector, &err)?;
     let joints = match table.get("joints") {
         None => None,
         Some(toml::Value::Array(a)) => Some(
@@ -384,54 +371,12 @@ pub fn parse_spec(
         Some(v) => return Err(r.bad("joints", format!("is {v}: expected a list of joint names"))),
     };
     let dof = description.dof();
-    if dof == 0 {
-        return Err(r.bad(
-            "urdf",
-            format!(
-                "{} has no movable joint: expected at least one degree of freedom",
-                description.path.display()
-            ),
-        ));
-    }
     let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
-    let actuated: Vec<&sacsim_sim::JointInfo> = match &joints {
-        None => movable.clone(),
-        Some(names) => {
-            if names.is_empty() {
-                return Err(r.bad("joints", "is empty: expected at least one joint"));
-            }
-            let mut out = Vec::new();
-            for n in names {
-                let j = movable.iter().find(|j| &j.name == n).ok_or_else(|| {
-                    let fixed = description.joints.iter().any(|j| &j.name == n);
-                    r.bad(
-                        "joints",
-                        if fixed {
-                            format!("joint '{n}' is fixed: expected a movable joint")
-                        } else {
-                            format!(
-                                "no movable joint '{n}' in {} (movable joints: {})",
-                                description.path.display(),
-                                movable
-                                    .iter()
-                                    .map(|j| j.name.as_str())
-                                    .collect::<Vec<_>>()
-                                    .join(", ")
-                            )
-                        },
-                    )
-                })?;
-                if out
-                    .iter()
-                    .any(|o: &&sacsim_sim::JointInfo| o.name == j.name)
-                {
-                    return Err(r.bad("joints", format!("joint '{n}' is listed twice")));
-                }
-                out.push(*j);
-            }
-            out
-        }
-    };
+    let actuated: Vec<&sacsim_sim::JointInfo> =
+        crate::arm::actuated_joints(&description, joints.as_deref(), &err)?
+            .into_iter()
+            .map(|i| movable[i])
+            .collect();
     let control = match r.string("control")?.as_deref() {
         None | Some("torque") => ControlKind::Torque,
         Some("position") => ControlKind::Position,
@@ -462,19 +407,7 @@ pub fn parse_spec(
             (Vec::new(), Vec::new())
         }
         ControlKind::Position => {
-            if let Some(j) = actuated
-                .iter()
-                .find(|j| !(j.lower.is_finite() && j.upper.is_finite()))
-            {
-                return Err(r.bad(
-                    "control",
-                    format!(
-                        "joint '{}' ({}) has no position limits: position control maps the action onto the joint's range (add <limit lower upper>, or use control = \"torque\")",
-                        j.name,
-                        j.kind.as_str()
-                    ),
-                ));
-            }
+            // Joints without position limits are refused by the arm itself (the probe below).
             let kp = r.per_joint("stiffness", n)?.ok_or_else(|| {
                 r.bad(
                     "stiffness",

@@ -5,8 +5,7 @@
 use std::path::PathBuf;
 
 use numpy::{
-    PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArrayDyn,
-    PyUntypedArrayMethods,
+    PyArray1, PyArrayMethods, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::create_exception;
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
@@ -208,42 +207,52 @@ impl RawEnv {
         PyArray1::from_slice(py, &self.obs)
     }
 
-    /// One step: `(obs, reward, terminated, truncated, is_success or None, reward terms)`.
+    /// One step: `(obs, reward, terminated, truncated, info)`, the info holding the reward
+    /// terms by name and `is_success` for tasks with a success criterion.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        action: PyReadonlyArray1<'py, f64>,
+        action: PyReadonlyArrayDyn<'py, f64>,
     ) -> PyResult<(
         Bound<'py, PyArray1<f64>>,
         f64,
         bool,
         bool,
-        Option<bool>,
-        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyDict>,
     )> {
-        let a = action
-            .as_slice()
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        if a.len() != self.action.len() {
+        if action.len() != self.action.len() {
             return Err(PyValueError::new_err(format!(
                 "action has {} values: expected {}",
-                a.len(),
+                action.len(),
                 self.action.len()
             )));
         }
-        self.action.copy_from_slice(a);
+        match action.as_slice() {
+            Ok(a) => self.action.copy_from_slice(a),
+            Err(_) => {
+                for (d, s) in self.action.iter_mut().zip(action.as_array().iter()) {
+                    *d = *s;
+                }
+            }
+        }
         let info = self
             .env
             .step_into(&self.action, &mut self.obs, &mut self.terms)
             .map_err(env_err)?;
+        let d = PyDict::new(py);
+        for (name, v) in self.env.reward_terms().iter().zip(&self.terms) {
+            d.set_item(*name, *v)?;
+        }
+        if let Some(s) = info.success {
+            d.set_item("is_success", s)?;
+        }
         Ok((
             PyArray1::from_slice(py, &self.obs),
             info.reward,
             info.terminated,
             info.truncated,
-            info.success,
-            PyArray1::from_slice(py, &self.terms),
+            d,
         ))
     }
 }

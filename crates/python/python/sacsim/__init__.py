@@ -86,12 +86,9 @@ class SacsimEnv(gymnasium.Env):
         return obs, {}
 
     def step(self, action):
-        a = np.ascontiguousarray(action, dtype=np.float64).reshape(-1)
-        obs, reward, terminated, truncated, success, terms = self._raw.step(a)
-        info = {name: float(v) for name, v in zip(self._terms, terms)}
-        if success is not None:
-            info["is_success"] = bool(success)
-        return obs, float(reward), bool(terminated), bool(truncated), info
+        if not (isinstance(action, np.ndarray) and action.dtype == np.float64):
+            action = np.asarray(action, dtype=np.float64)
+        return self._raw.step(action)
 
 
 def make(env_id: str, render_mode: Optional[str] = None, **params: Any) -> SacsimEnv:
