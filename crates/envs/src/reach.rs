@@ -745,11 +745,10 @@ impl Reach {
     /// The end effector at uniformly random joint positions (moves the arm; callers set the
     /// state afterwards).
     fn sample_reachable(&mut self, rng: &mut SimRng) -> [f64; 3] {
-        for (k, (q, lim)) in self.scratch.iter_mut().zip(&self.limits).enumerate() {
+        for (q, lim) in self.scratch.iter_mut().zip(&self.limits) {
             let (lo, hi) = if lim[0].is_finite() && lim[1].is_finite() {
                 (lim[0], lim[1])
             } else {
-                let _ = k;
                 (-std::f64::consts::PI, std::f64::consts::PI)
             };
             *q = uniform(rng, lo, hi);

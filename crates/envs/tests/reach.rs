@@ -47,7 +47,6 @@ fn observation_layout_and_success_on_every_step() {
             for i in 0..3 {
                 assert_eq!(obs[k + 6 + i], goal[i] - ee[i], "{id} step {t}: goal - ee");
             }
-            // Steer straight at the goal with a crude proportional law, to get successes too.
             let a: Vec<f64> = (0..env.action_space().dim())
                 .map(|j| ((t * 7 + j * 3) as f64 * 0.37).sin())
                 .collect();
@@ -65,8 +64,22 @@ fn observation_layout_and_success_on_every_step() {
                 obs = env.reset(None);
             }
         }
-        let _ = successes;
+        assert!(successes < 100, "{id}: random actions rarely succeed");
     }
+    // And a step that ends on the goal succeeds: the planar arm at rest with its goal moved onto
+    // its end effector stays there under a zero action.
+    let spec = Arc::new(spec_of("reach-planar3", &EnvParams::new()));
+    let mut env = Reach::new(spec).unwrap();
+    env.reset(Some(2));
+    let mut snap = env.snapshot();
+    let dof = env.arm().dof();
+    let ee = env.arm().end_effector();
+    snap.state[dof..2 * dof].fill(0.0);
+    snap.state[2 * dof..].copy_from_slice(&ee);
+    env.restore(&snap).unwrap();
+    let step = env.step(&[0.0, 0.0, 0.0]).unwrap();
+    assert!(env.distance() < 1e-9, "{}", env.distance());
+    assert_eq!(step.info.success, Some(true));
 }
 
 /// Goals are end-effector positions of random joint configurations: inside the box when the
