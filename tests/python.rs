@@ -43,16 +43,19 @@ fn venv_with_package() -> PathBuf {
             "python3 -m venv",
         );
     }
+    let pip = || {
+        let mut c = Command::new(&python);
+        c.args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ]);
+        c
+    };
     step(
-        Command::new(&python)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-            ])
-            .args(PYTHON_DEPS),
+        pip().args(PYTHON_DEPS),
         &format!(
             "pip install {} (install them with: python3 -m pip install {})",
             PYTHON_DEPS.join(" "),
@@ -66,17 +69,8 @@ fn venv_with_package() -> PathBuf {
     // A target folder of its own: this test runs inside a cargo that holds the workspace's.
     let target = repo().join("target/python");
     step(
-        Command::new(&python)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                "--no-build-isolation",
-                "--force-reinstall",
-                "--no-deps",
-            ])
+        pip()
+            .args(["--no-build-isolation", "--force-reinstall", "--no-deps"])
             .arg(repo().join("crates/python"))
             .env("CARGO_TARGET_DIR", &target)
             .env("PATH", path_with(&venv.join("bin"))),

@@ -735,7 +735,11 @@ impl Reach {
 
     /// Distance from the end effector to the goal (m).
     pub fn distance(&self) -> f64 {
-        let e = self.arm.end_effector();
+        self.distance_to(self.arm.end_effector())
+    }
+
+    /// Distance from `e` to the goal (m).
+    fn distance_to(&self, e: [f64; 3]) -> f64 {
         ((self.goal[0] - e[0]).powi(2)
             + (self.goal[1] - e[1]).powi(2)
             + (self.goal[2] - e[2]).powi(2))
@@ -759,7 +763,8 @@ impl Reach {
         self.arm.end_effector()
     }
 
-    fn observe(&self, obs: &mut [f64]) {
+    /// Writes the observation, `e` being the current end-effector position.
+    fn observe(&self, e: [f64; 3], obs: &mut [f64]) {
         let mut k = 0;
         for (q, kind) in self.arm.q.iter().zip(&self.kinds) {
             if *kind == JointKind::Prismatic {
@@ -776,7 +781,6 @@ impl Reach {
             obs[k] = *v;
             k += 1;
         }
-        let e = self.arm.end_effector();
         obs[k..k + 3].copy_from_slice(&e);
         obs[k + 3..k + 6].copy_from_slice(&self.goal);
         for i in 0..3 {
@@ -822,11 +826,10 @@ impl Env for Reach {
             *q = (self.spec.home[k] + uniform(&mut rng, -noise, noise)).clamp(lim[0], lim[1]);
         }
         self.rng = rng;
-        let start = self.scratch.clone();
         self.arm
-            .set_state(&start, &self.zeros.clone())
+            .set_state(&self.scratch, &self.zeros)
             .expect("start state is finite and of the arm's size");
-        self.observe(obs);
+        self.observe(self.arm.end_effector(), obs);
     }
 
     fn step_into(
@@ -837,12 +840,14 @@ impl Env for Reach {
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.action_space, action)?;
         self.arm.act(action, self.spec.action_repeat);
-        let dist = self.distance();
+        // One forward-kinematics read serves the reward and the observation.
+        let ee = self.arm.end_effector();
+        let dist = self.distance_to(ee);
         let reward_dist = -dist;
         let reward_ctrl = -self.spec.ctrl_weight * action.iter().map(|a| a * a).sum::<f64>();
         terms[0] = reward_dist;
         terms[1] = reward_ctrl;
-        self.observe(obs);
+        self.observe(ee, obs);
         Ok(StepInfo {
             reward: reward_dist + reward_ctrl,
             terminated: false,
