@@ -190,6 +190,43 @@ impl WorkerPool {
     }
 }
 
+impl WorkerPool {
+    /// Runs `f(i, &mut parts[i])` for every part across the pool and waits for all of them:
+    /// each task gets its own part to change, and shares whatever else `f` captures read-only.
+    /// Panics are carried as by [`WorkerPool::run`].
+    pub fn run_each<T: Send>(&self, parts: &mut [T], f: &(dyn Fn(usize, &mut T) + Sync)) {
+        /// The parts' base pointer, shared by the tasks; each task takes only its own index.
+        struct Parts<T> {
+            base: *mut T,
+            len: usize,
+        }
+        // SAFETY: tasks reach the parts only through `Parts::get`, each with a distinct index
+        // (`run` hands out every index in `0..len` exactly once), and `T: Send` lets each part
+        // move to the thread that runs its task.
+        unsafe impl<T: Send> Sync for Parts<T> {}
+        impl<T> Parts<T> {
+            /// # Safety
+            /// Each `k` must be taken once while the parts are borrowed.
+            #[allow(clippy::mut_from_ref)]
+            unsafe fn get(&self, k: usize) -> &mut T {
+                assert!(k < self.len, "task index out of range");
+                // SAFETY: in bounds (checked above), and unique by the caller's contract.
+                unsafe { &mut *self.base.add(k) }
+            }
+        }
+        let parts = Parts {
+            base: parts.as_mut_ptr(),
+            len: parts.len(),
+        };
+        self.run(parts.len, &|k| {
+            // SAFETY: `run` calls each index once and returns only when every task is done, so
+            // the `&mut` borrows are disjoint and end before `parts`' borrow does.
+            let part = unsafe { parts.get(k) };
+            f(k, part)
+        });
+    }
+}
+
 impl Drop for WorkerPool {
     fn drop(&mut self) {
         self.shared.shutdown.store(true, Ordering::Release);

@@ -1,5 +1,6 @@
-//! The worker pool under panicking tasks: the caller waits for every worker to leave the job
-//! before unwinding, a worker's panic reaches the caller, and the pool keeps working.
+//! The worker pool: every task runs once (with its own part, for `run_each`); under panicking
+//! tasks the caller waits for every worker to leave the job before unwinding, a worker's panic
+//! reaches the caller, and the pool keeps working.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -114,4 +115,40 @@ fn every_task_runs_exactly_once_for_every_thread_count() {
             assert!(hits.iter().all(|h| h.load(Ordering::SeqCst) == 1));
         }
     }
+}
+
+#[test]
+fn run_each_hands_every_task_its_own_part_once() {
+    within_30s(|| {
+        for threads in 1..=3 {
+            let pool = WorkerPool::new(threads);
+            for round in 0..200usize {
+                let mut parts: Vec<(usize, u32)> = (0..TASKS).map(|i| (i * 7, 0)).collect();
+                pool.run_each(&mut parts, &|k, part| {
+                    assert_eq!(part.0, k * 7, "task {k} got another task's part");
+                    part.0 += round;
+                    part.1 += 1;
+                });
+                for (k, part) in parts.iter().enumerate() {
+                    assert_eq!(
+                        *part,
+                        (k * 7 + round, 1),
+                        "{threads} threads, round {round}"
+                    );
+                }
+            }
+            // A panic in one part reaches the caller, and the pool keeps working.
+            let mut parts = [0u32; TASKS];
+            let caught = catch_unwind(AssertUnwindSafe(|| {
+                pool.run_each(&mut parts, &|k, p| {
+                    *p = 1;
+                    assert!(k != 5, "part 5 fails");
+                })
+            }));
+            assert!(caught.is_err(), "{threads} threads: the panic was lost");
+            assert_eq!(parts[5], 1, "{threads} threads: part 5 was not handed out");
+            pool.run_each(&mut parts, &|k, p| *p = k as u32);
+            assert!(parts.iter().enumerate().all(|(k, &p)| p == k as u32));
+        }
+    });
 }

@@ -1,12 +1,14 @@
 //! The SAC learner: networks, optimizers and the update of both variants.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use sacsim_envs::WorkerPool;
 
+use crate::checkpoint::{TensorsIn, TensorsOut};
 use crate::losses::{actor_loss, alpha_loss, bellman_target, mse, soft_value};
 use crate::policy::{LogStdBounds, PolicySample, deterministic_action, fill_normal};
-use crate::{Adam, AdamConfig, Batch, Mlp, MlpWorkspace, SacConfig, SimRng, Variant};
+use crate::trained::TrainedNet;
+use crate::{Adam, AdamConfig, Batch, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Variant};
 
 /// Averages of one update's quantities, reported to the metrics callback.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -32,15 +34,10 @@ pub struct UpdateStats {
     pub non_finite: Option<&'static str>,
 }
 
-/// One Q network with its target, optimizer and buffers; each critic is updated on its own task.
+/// One Q network (with its target) and its minibatch buffers; each critic's work is one task.
 #[derive(Debug)]
 pub(crate) struct Critic {
-    pub net: Mlp,
-    pub target: Mlp,
-    pub adam: Adam,
-    grads: Vec<f32>,
-    ws: MlpWorkspace,
-    ws_target: MlpWorkspace,
+    unit: TrainedNet,
     /// Q(s, a) on the minibatch.
     q: Vec<f32>,
     /// Q(s, a~) for the actor loss.
@@ -48,66 +45,72 @@ pub(crate) struct Critic {
     /// Target Q(s', a').
     q_next: Vec<f32>,
     dq: Vec<f32>,
-    /// Input gradient of the actor pass.
+    /// Input gradient of the actor loss through this critic (at `s_pi`).
     dx: Vec<f32>,
     loss: f32,
-    /// Whether the last Adam step left every parameter finite.
-    finite: bool,
 }
 
 impl Critic {
     fn new(name: &str, sizes: &[usize], batch: usize, adam: AdamConfig, rng: &mut SimRng) -> Self {
-        let net = Mlp::new(name, sizes, rng);
-        let mut target = net.clone();
-        target.rename(&format!("{name}_target"));
         Critic {
-            adam: Adam::new(adam, net.params.len()),
-            grads: vec![0.0; net.params.len()],
-            ws: net.workspace(batch),
-            ws_target: net.workspace(batch),
+            unit: TrainedNet::new(name, sizes, batch, adam, true, rng),
             q: vec![0.0; batch],
             q_pi: vec![0.0; batch],
             q_next: vec![0.0; batch],
             dq: vec![0.0; batch],
             dx: vec![0.0; batch * sizes[0]],
             loss: 0.0,
-            finite: true,
-            net,
-            target,
         }
     }
 
     /// Forward on `x`, regress toward `y` with a mean squared error (times `weight`), step Adam.
     fn regress(&mut self, x: &[f32], y: &[f32], batch: usize, weight: f32) {
-        let out = self.net.forward(x, batch, &mut self.ws);
-        self.q.copy_from_slice(out);
+        self.q.copy_from_slice(self.unit.forward(x, batch));
         self.loss = mse(&self.q, y, weight, &mut self.dq);
-        self.net.backward(
-            x,
-            batch,
-            &mut self.ws,
-            &self.dq,
-            Some(&mut self.grads),
-            None,
-        );
-        self.finite = self.adam.step(&mut self.net.params, &self.grads);
+        self.unit.backward(x, batch, &self.dq, None);
+        self.unit.step();
+    }
+
+    /// `Q(s, a~)` at `s_pi` into `q_pi` (the forward the actor's input gradient goes back through).
+    fn q_at_policy(&mut self, s_pi: &[f32], batch: usize) {
+        self.q_pi.copy_from_slice(self.unit.forward(s_pi, batch));
+    }
+
+    /// The actor loss's gradient `d_q` back to this critic's input at `s_pi`, after
+    /// [`Critic::q_at_policy`].
+    fn policy_input_gradient(&mut self, s_pi: &[f32], batch: usize, d_q: &[f32]) {
+        self.unit
+            .input_gradient(s_pi, batch, &d_q[..batch], &mut self.dx);
     }
 }
 
-/// The state-value network of the value variant.
+/// The state-value network of the value variant (with its target) and its minibatch buffers.
 #[derive(Debug)]
 pub(crate) struct ValueNet {
-    pub net: Mlp,
-    pub target: Mlp,
-    pub adam: Adam,
-    grads: Vec<f32>,
-    ws: MlpWorkspace,
-    ws_target: MlpWorkspace,
+    unit: TrainedNet,
     v: Vec<f32>,
     v_next: Vec<f32>,
     dv: Vec<f32>,
     loss: f32,
-    finite: bool,
+}
+
+/// The work of one task of the value variant: a critic's or the value network's.
+enum Part<'a> {
+    Critic(&'a mut Critic),
+    Value(&'a mut ValueNet),
+}
+
+/// What one update does, decided before it starts.
+#[derive(Debug, Clone, Copy)]
+struct Plan {
+    /// Minibatch rows.
+    b: usize,
+    /// The temperature at the start of the update.
+    alpha: f32,
+    /// Whether the actor (and the temperature) step in this update.
+    actor: bool,
+    /// Whether the targets move toward their networks in this update.
+    target: bool,
 }
 
 /// The SAC learner: actor, twin critics (and the value network of the value variant),
@@ -115,22 +118,25 @@ pub(crate) struct ValueNet {
 ///
 /// Critic work runs as two tasks on a [`WorkerPool`] (one per critic, plus the value network's
 /// in the value variant); the split is fixed, so the result is the same for any thread count.
+///
+/// One update follows one skeleton ([`Agent::update`]) for both variants: sample the policy,
+/// fit the critics (the variant's own targets and task sets), step the actor and the
+/// temperature, move the targets.
 pub struct Agent {
     config: SacConfig,
     obs_dim: usize,
     act_dim: usize,
-    pub(crate) actor: Mlp,
-    pub(crate) actor_adam: Adam,
-    actor_grads: Vec<f32>,
-    /// Actor workspaces: [next_obs pass, obs pass].
-    actor_ws: [MlpWorkspace; 2],
-    pub(crate) critics: [Mutex<Critic>; 2],
-    pub(crate) value: Option<Mutex<ValueNet>>,
-    pub(crate) log_alpha: f32,
-    pub(crate) alpha_adam: Adam,
+    /// The actor; its workspace holds the pass on `s`.
+    actor: TrainedNet,
+    /// The actor's pass on `s'` (for the target of the twin-Q variant).
+    actor_ws_next: MlpWorkspace,
+    critics: [Critic; 2],
+    value: Option<ValueNet>,
+    log_alpha: f32,
+    alpha_adam: Adam,
     pub(crate) rng: SimRng,
     pool: Arc<WorkerPool>,
-    pub(crate) updates: u64,
+    updates: u64,
     // Minibatch buffers.
     eps: Vec<f32>,
     sample_next: PolicySample,
@@ -151,6 +157,18 @@ pub struct Agent {
     act_eps: Vec<f32>,
 }
 
+/// The agent's state that is not a tensor: counters, the temperature's optimizer and the
+/// generator, as `state.json` keeps them.
+#[derive(Debug, Clone)]
+pub(crate) struct AgentCounters {
+    pub updates: u64,
+    pub log_alpha: f32,
+    /// The temperature's Adam moments `[m, v]`.
+    pub alpha_adam: [f32; 2],
+    pub alpha_adam_steps: u64,
+    pub rng: SimRng,
+}
+
 impl std::fmt::Debug for Agent {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Agent")
@@ -160,21 +178,6 @@ impl std::fmt::Debug for Agent {
             .field("updates", &self.updates)
             .finish()
     }
-}
-
-/// The actor loss `mean(alpha log pi(a~|s) - min Q(s, a~))` from each critic's `q_pi` and the
-/// policy sample's `log_prob`; writes its gradients into `d_q` and `d_log_prob`.
-fn actor_loss_at_s_pi(
-    critics: &[Mutex<Critic>; 2],
-    log_prob: &[f32],
-    alpha: f32,
-    d_q: &mut [Vec<f32>; 2],
-    d_log_prob: &mut [f32],
-) -> f32 {
-    let c0 = critics[0].lock().expect("lock");
-    let c1 = critics[1].lock().expect("lock");
-    let [d0, d1] = d_q;
-    actor_loss(&c0.q_pi, &c1.q_pi, log_prob, alpha, d0, d1, d_log_prob)
 }
 
 fn concat_rows(a: &[f32], a_dim: usize, b: &[f32], b_dim: usize, out: &mut [f32]) {
@@ -204,54 +207,36 @@ impl Agent {
             beta2: config.adam_beta2 as f32,
             eps: config.adam_eps as f32,
         };
-        let actor = Mlp::new("actor", &sizes(obs_dim, 2 * act_dim), &mut rng);
+        // Initialised in this order from one generator: actor, qf1, qf2, vf.
+        let actor = TrainedNet::new(
+            "actor",
+            &sizes(obs_dim, 2 * act_dim),
+            b,
+            adam(config.actor_lr),
+            false,
+            &mut rng,
+        );
         let critic_sizes = sizes(obs_dim + act_dim, 1);
-        let critics = [
-            Mutex::new(Critic::new(
-                "qf1",
-                &critic_sizes,
-                b,
-                adam(config.critic_lr),
-                &mut rng,
-            )),
-            Mutex::new(Critic::new(
-                "qf2",
-                &critic_sizes,
-                b,
-                adam(config.critic_lr),
-                &mut rng,
-            )),
-        ];
-        let value = (config.variant == Variant::SacV).then(|| {
-            let net = Mlp::new("vf", &sizes(obs_dim, 1), &mut rng);
-            let mut target = net.clone();
-            target.rename("vf_target");
-            Mutex::new(ValueNet {
-                adam: Adam::new(adam(config.critic_lr), net.params.len()),
-                grads: vec![0.0; net.params.len()],
-                ws: net.workspace(b),
-                ws_target: net.workspace(b),
-                v: vec![0.0; b],
-                v_next: vec![0.0; b],
-                dv: vec![0.0; b],
-                loss: 0.0,
-                finite: true,
-                net,
-                target,
-            })
+        let critic_lr = adam(config.critic_lr);
+        let qf1 = Critic::new("qf1", &critic_sizes, b, critic_lr, &mut rng);
+        let qf2 = Critic::new("qf2", &critic_sizes, b, critic_lr, &mut rng);
+        let value = (config.variant == Variant::SacV).then(|| ValueNet {
+            unit: TrainedNet::new("vf", &sizes(obs_dim, 1), b, critic_lr, true, &mut rng),
+            v: vec![0.0; b],
+            v_next: vec![0.0; b],
+            dv: vec![0.0; b],
+            loss: 0.0,
         });
         Agent {
             obs_dim,
             act_dim,
-            actor_adam: Adam::new(adam(config.actor_lr), actor.params.len()),
-            actor_grads: vec![0.0; actor.params.len()],
-            actor_ws: [actor.workspace(b), actor.workspace(b)],
-            act_ws: actor.workspace(1),
+            actor_ws_next: actor.net.workspace(b),
+            act_ws: actor.net.workspace(1),
             act_obs: vec![0.0; obs_dim],
             act_sample: PolicySample::new(act_dim, 1),
             act_eps: vec![0.0; act_dim],
             actor,
-            critics,
+            critics: [qf1, qf2],
             value,
             log_alpha: (config.alpha as f32).ln(),
             alpha_adam: Adam::new(adam(config.alpha_lr), 1),
@@ -286,7 +271,7 @@ impl Agent {
 
     /// The actor network.
     pub fn actor(&self) -> &Mlp {
-        &self.actor
+        &self.actor.net
     }
 
     fn bounds(&self) -> LogStdBounds {
@@ -298,7 +283,7 @@ impl Agent {
 
     fn ensure_act_capacity(&mut self, rows: usize) {
         if self.act_obs.len() < rows * self.obs_dim {
-            self.act_ws = self.actor.workspace(rows);
+            self.act_ws = self.actor.net.workspace(rows);
             self.act_obs = vec![0.0; rows * self.obs_dim];
             self.act_sample = PolicySample::new(self.act_dim, rows);
             self.act_eps = vec![0.0; rows * self.act_dim];
@@ -314,9 +299,10 @@ impl Agent {
         }
         let a = self.act_dim;
         let bounds = self.bounds();
-        let out = self
-            .actor
-            .forward(&self.act_obs[..rows * self.obs_dim], rows, &mut self.act_ws);
+        let out =
+            self.actor
+                .net
+                .forward(&self.act_obs[..rows * self.obs_dim], rows, &mut self.act_ws);
         if deterministic {
             deterministic_action(out, a, rows, action);
         } else {
@@ -334,153 +320,213 @@ impl Agent {
         }
     }
 
-    /// One gradient update on `batch`, in order: target, critic, actor, temperature, Polyak.
+    /// One gradient update on `batch`, the same skeleton for both variants: sample the policy,
+    /// fit the critics toward the variant's targets, step the actor and the temperature (every
+    /// `actor_update_interval`-th update), move the targets (every `target_update_interval`-th).
     pub fn update(&mut self, batch: &Batch) -> UpdateStats {
-        match self.config.variant {
-            Variant::Sac => self.update_sac(batch),
-            Variant::SacV => self.update_sac_v(batch),
-        }
-    }
-
-    fn update_sac(&mut self, batch: &Batch) -> UpdateStats {
-        let b = batch.size;
-        let (od, ad) = (self.obs_dim, self.act_dim);
-        let alpha = self.alpha();
-        let gamma = self.config.gamma as f32;
-        let bounds = self.bounds();
-        let update_actor = self
-            .updates
-            .is_multiple_of(self.config.actor_update_interval);
-        let update_target = self
-            .updates
-            .is_multiple_of(self.config.target_update_interval);
-
-        // Actor forward on s' (for the target) and on s (for the actor loss), one task each:
-        // the actor's parameters do not change before the actor step.
-        fill_normal(&mut self.rng, &mut self.eps[..2 * b * ad]);
-        {
-            let actor = &self.actor;
-            let [w0, w1] = &mut self.actor_ws;
-            let ws = [Mutex::new(w0), Mutex::new(w1)];
-            let inputs = [&batch.next_obs[..], &batch.obs[..]];
-            self.pool.run(2, &|k| {
-                let mut w = ws[k].lock().expect("task lock");
-                actor.forward(inputs[k], b, &mut w);
-            });
-        }
-        let (eps_next, eps_pi) = self.eps[..2 * b * ad].split_at(b * ad);
-        self.sample_next
-            .sample(self.actor.output(b, &self.actor_ws[0]), eps_next, b, bounds);
-        self.sample_pi
-            .sample(self.actor.output(b, &self.actor_ws[1]), eps_pi, b, bounds);
-        concat_rows(
-            &batch.next_obs,
-            od,
-            &self.sample_next.action,
-            ad,
-            &mut self.s2a2,
-        );
-        concat_rows(&batch.obs, od, &batch.action, ad, &mut self.sa);
-        concat_rows(&batch.obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
-
-        // 1. Target: y = r + gamma (1 - terminated) (min Q'(s', a') - alpha log pi(a'|s')).
-        {
-            let critics = &self.critics;
-            let s2a2 = &self.s2a2;
-            self.pool.run(2, &|k| {
-                let mut c = critics[k].lock().expect("task lock");
-                let c = &mut *c;
-                let out = c.target.forward(s2a2, b, &mut c.ws_target);
-                c.q_next.copy_from_slice(out);
-            });
-        }
-        {
-            let c0 = self.critics[0].lock().expect("lock");
-            let c1 = self.critics[1].lock().expect("lock");
-            soft_value(
-                &c0.q_next,
-                &c1.q_next,
-                &self.sample_next.log_prob[..b],
-                alpha,
-                &mut self.v_target,
-            );
-            bellman_target(
-                &batch.reward,
-                &batch.terminated,
-                &self.v_target,
-                self.config.reward_scale as f32,
-                gamma,
-                &mut self.y,
-            );
-        }
-
-        // 2. Critics: regress Q(s, a) on y; then, with the updated critic, Q(s, a~) for the actor.
-        {
-            let critics = &self.critics;
-            let (sa, s_pi, y) = (&self.sa, &self.s_pi, &self.y);
-            self.pool.run(2, &|k| {
-                let mut c = critics[k].lock().expect("task lock");
-                c.regress(sa, y, b, 1.0);
-                if update_actor {
-                    let c = &mut *c;
-                    let out = c.net.forward(s_pi, b, &mut c.ws);
-                    c.q_pi.copy_from_slice(out);
-                }
-            });
-        }
+        let plan = Plan {
+            b: batch.size,
+            alpha: self.alpha(),
+            actor: self
+                .updates
+                .is_multiple_of(self.config.actor_update_interval),
+            target: self
+                .updates
+                .is_multiple_of(self.config.target_update_interval),
+        };
         let mut stats = UpdateStats::default();
-        self.critic_stats(b, &mut stats);
-
-        // 3. Actor: mean(alpha log pi(a~|s) - min Q(s, a~)), through both critics to the action.
-        if update_actor {
-            stats.actor_loss = actor_loss_at_s_pi(
-                &self.critics,
-                &self.sample_pi.log_prob[..b],
-                alpha,
-                &mut self.d_q,
-                &mut self.d_log_prob,
-            );
-            if !self.actor_backward(&batch.obs, b) && stats.non_finite.is_none() {
-                stats.non_finite = Some("actor");
-            }
-            // 4. Temperature toward the entropy target.
-            self.temperature_step(b, &mut stats);
+        self.sample_policy(batch, plan);
+        match self.config.variant {
+            Variant::Sac => self.fit_twin_q(batch, plan, &mut stats),
+            Variant::SacV => self.fit_with_value(batch, plan, &mut stats),
         }
-        stats.actor_updated = update_actor;
-
-        // 5. Polyak averaging of the target critics.
-        if update_target {
-            let tau = self.config.tau as f32;
-            let critics = &self.critics;
-            self.pool.run(2, &|k| {
-                let mut c = critics[k].lock().expect("task lock");
-                let c = &mut *c;
-                c.target.polyak_from(&c.net, tau);
-            });
+        self.critic_stats(plan.b, &mut stats);
+        if plan.actor {
+            self.actor_step(&batch.obs, plan.b, &mut stats);
+            self.temperature_step(plan.b, &mut stats);
+        }
+        stats.actor_updated = plan.actor;
+        if plan.target {
+            self.move_targets();
         }
         self.updates += 1;
         stats.alpha = self.alpha();
         stats
     }
 
-    /// Backward of the actor loss through each critic to its action input (one task each), then
-    /// the actor step; `false` if it left a non-finite actor parameter.
-    fn actor_backward(&mut self, obs: &[f32], b: usize) -> bool {
-        self.critic_input_gradients(b);
-        self.actor_step(obs, b)
+    /// The actor's forward passes and samples: `a~ ~ pi(.|s)` in both variants, and
+    /// `a' ~ pi(.|s')` for the twin-Q target (one task each); the critics' input rows.
+    fn sample_policy(&mut self, batch: &Batch, plan: Plan) {
+        let b = plan.b;
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        let bounds = self.bounds();
+        let twin_q = self.config.variant == Variant::Sac;
+        if twin_q {
+            // The actor's parameters do not change before the actor step.
+            fill_normal(&mut self.rng, &mut self.eps[..2 * b * ad]);
+            let net = &self.actor.net;
+            let mut passes = [
+                (&batch.next_obs[..], &mut self.actor_ws_next),
+                (&batch.obs[..], &mut self.actor.ws),
+            ];
+            self.pool.run_each(&mut passes, &|_, (x, ws)| {
+                net.forward(x, b, ws);
+            });
+            let (eps_next, eps_pi) = self.eps[..2 * b * ad].split_at(b * ad);
+            self.sample_next
+                .sample(net.output(b, &self.actor_ws_next), eps_next, b, bounds);
+            self.sample_pi
+                .sample(net.output(b, &self.actor.ws), eps_pi, b, bounds);
+            concat_rows(
+                &batch.next_obs,
+                od,
+                &self.sample_next.action,
+                ad,
+                &mut self.s2a2,
+            );
+        } else {
+            fill_normal(&mut self.rng, &mut self.eps[..b * ad]);
+            let out = self.actor.forward(&batch.obs, b);
+            self.sample_pi.sample(out, &self.eps[..b * ad], b, bounds);
+        }
+        concat_rows(&batch.obs, od, &batch.action, ad, &mut self.sa);
+        concat_rows(&batch.obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
     }
 
-    /// Each critic's input gradient of the actor loss (`d_q`) at `s_pi`, one task each. Critic
-    /// parameters and their gradients are not touched.
-    fn critic_input_gradients(&mut self, b: usize) {
-        let critics = &self.critics;
-        let (s_pi, d_q) = (&self.s_pi, &self.d_q);
-        self.pool.run(2, &|k| {
-            let mut c = critics[k].lock().expect("task lock");
-            let c = &mut *c;
-            c.net
-                .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
+    /// Twin-Q critics: the target `y = r + gamma (1 - terminated) (min Q'(s', a') - alpha log
+    /// pi(a'|s'))`, one regression each, then (when the actor steps) `Q(s, a~)` with the updated
+    /// critics and the actor loss's input gradient through each.
+    fn fit_twin_q(&mut self, batch: &Batch, plan: Plan, stats: &mut UpdateStats) {
+        let b = plan.b;
+        let s2a2 = &self.s2a2;
+        self.pool.run_each(&mut self.critics, &|_, c| {
+            c.q_next.copy_from_slice(c.unit.forward_target(s2a2, b));
         });
+        let [c0, c1] = &self.critics;
+        soft_value(
+            &c0.q_next,
+            &c1.q_next,
+            &self.sample_next.log_prob[..b],
+            plan.alpha,
+            &mut self.v_target,
+        );
+        bellman_target(
+            &batch.reward,
+            &batch.terminated,
+            &self.v_target,
+            self.config.reward_scale as f32,
+            self.config.gamma as f32,
+            &mut self.y,
+        );
+        let (sa, s_pi, y) = (&self.sa, &self.s_pi, &self.y);
+        self.pool.run_each(&mut self.critics, &|_, c| {
+            c.regress(sa, y, b, 1.0);
+            if plan.actor {
+                c.q_at_policy(s_pi, b);
+            }
+        });
+        if plan.actor {
+            stats.actor_loss = self.actor_loss(plan);
+            let (s_pi, d_q) = (&self.s_pi, &self.d_q);
+            self.pool.run_each(&mut self.critics, &|k, c| {
+                c.policy_input_gradient(s_pi, b, &d_q[k]);
+            });
+        }
+    }
+
+    /// The value variant: from the current parameters, `Q(s, a~)`, `V(s)` and `V_target(s')`;
+    /// the Q target `reward_scale r + gamma (1 - terminated) V_target(s')` and the V target
+    /// `min Q(s, a~) - alpha log pi(a~|s)`; then per critic the actor loss's input gradient
+    /// (when the actor steps) and the regression, and the value network's regression.
+    fn fit_with_value(&mut self, batch: &Batch, plan: Plan, stats: &mut UpdateStats) {
+        let b = plan.b;
+        let value = self
+            .value
+            .as_mut()
+            .expect("value variant has a value network");
+        {
+            let [c0, c1] = &mut self.critics;
+            let mut parts = [Part::Critic(c0), Part::Critic(c1), Part::Value(value)];
+            let s_pi = &self.s_pi;
+            self.pool.run_each(&mut parts, &|_, part| match part {
+                Part::Critic(c) => c.q_at_policy(s_pi, b),
+                Part::Value(v) => {
+                    v.v.copy_from_slice(v.unit.forward(&batch.obs, b));
+                    v.v_next
+                        .copy_from_slice(v.unit.forward_target(&batch.next_obs, b));
+                }
+            });
+        }
+        bellman_target(
+            &batch.reward,
+            &batch.terminated,
+            &value.v_next,
+            self.config.reward_scale as f32,
+            self.config.gamma as f32,
+            &mut self.y,
+        );
+        let [c0, c1] = &self.critics;
+        soft_value(
+            &c0.q_pi,
+            &c1.q_pi,
+            &self.sample_pi.log_prob[..b],
+            plan.alpha,
+            &mut self.v_target,
+        );
+        if plan.actor {
+            stats.actor_loss = self.actor_loss(plan);
+        }
+        let value = self.value.as_mut().expect("value network");
+        let [c0, c1] = &mut self.critics;
+        let mut parts = [Part::Critic(c0), Part::Critic(c1), Part::Value(value)];
+        let (sa, s_pi, y, d_q, vt) = (&self.sa, &self.s_pi, &self.y, &self.d_q, &self.v_target);
+        self.pool.run_each(&mut parts, &|k, part| match part {
+            Part::Critic(c) => {
+                if plan.actor {
+                    c.policy_input_gradient(s_pi, b, &d_q[k]);
+                }
+                // 0.5 * MSE, as in the paper.
+                c.regress(sa, y, b, 0.5);
+            }
+            Part::Value(v) => {
+                v.loss = mse(&v.v, vt, 0.5, &mut v.dv);
+                v.unit.backward(&batch.obs, b, &v.dv, None);
+                v.unit.step();
+            }
+        });
+        let v = self.value.as_ref().expect("value network");
+        stats.value_loss = v.loss;
+        if !v.unit.finite {
+            stats.non_finite = Some("vf");
+        }
+    }
+
+    /// The actor loss `mean(alpha log pi(a~|s) - min Q(s, a~))` from each critic's `q_pi` and
+    /// the policy sample's `log_prob`; its gradients go into `d_q` and `d_log_prob`.
+    fn actor_loss(&mut self, plan: Plan) -> f32 {
+        let [c0, c1] = &self.critics;
+        let [d0, d1] = &mut self.d_q;
+        actor_loss(
+            &c0.q_pi,
+            &c1.q_pi,
+            &self.sample_pi.log_prob[..plan.b],
+            plan.alpha,
+            d0,
+            d1,
+            &mut self.d_log_prob,
+        )
+    }
+
+    /// Moves the targets toward their networks: the critics' in the twin-Q variant, the value
+    /// network's in the value variant.
+    fn move_targets(&mut self) {
+        let tau = self.config.tau as f32;
+        match &mut self.value {
+            None => self
+                .pool
+                .run_each(&mut self.critics, &|_, c| c.unit.polyak(tau)),
+            Some(v) => v.unit.polyak(tau),
+        }
     }
 
     /// Test hook: the actor loss `mean(alpha log pi(a~|s) - min Q(s, a~))` on `obs` with the
@@ -491,34 +537,33 @@ impl Agent {
     pub fn actor_loss_and_gradient(&mut self, obs: &[f32], eps: &[f32]) -> (f32, Vec<f32>) {
         let b = self.config.batch_size;
         let (od, ad) = (self.obs_dim, self.act_dim);
-        let (alpha, bounds) = (self.alpha(), self.bounds());
-        self.actor.forward(obs, b, &mut self.actor_ws[1]);
-        self.sample_pi
-            .sample(self.actor.output(b, &self.actor_ws[1]), eps, b, bounds);
+        let plan = Plan {
+            b,
+            alpha: self.alpha(),
+            actor: true,
+            target: false,
+        };
+        let bounds = self.bounds();
+        let out = self.actor.forward(obs, b);
+        self.sample_pi.sample(out, eps, b, bounds);
         concat_rows(obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
-        for c in &self.critics {
-            let mut c = c.lock().expect("lock");
-            let c = &mut *c;
-            let out = c.net.forward(&self.s_pi, b, &mut c.ws);
-            c.q_pi.copy_from_slice(out);
+        for c in &mut self.critics {
+            c.q_at_policy(&self.s_pi, b);
         }
-        let loss = actor_loss_at_s_pi(
-            &self.critics,
-            &self.sample_pi.log_prob[..b],
-            alpha,
-            &mut self.d_q,
-            &mut self.d_log_prob,
-        );
-        self.critic_input_gradients(b);
+        let loss = self.actor_loss(plan);
+        let (s_pi, d_q) = (&self.s_pi, &self.d_q);
+        self.pool.run_each(&mut self.critics, &|k, c| {
+            c.policy_input_gradient(s_pi, b, &d_q[k]);
+        });
         self.actor_gradient(obs, b);
-        (loss, self.actor_grads.clone())
+        (loss, self.actor.grads.clone())
     }
 
     /// FNV-1a of the bits of every parameter of every network, in [`Agent::networks`] order:
     /// equal digests mean bit-identical weights.
     pub fn parameter_digest(&self) -> u64 {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for net in self.networks() {
+        for net in self.network_refs() {
             for p in &net.params {
                 for b in p.to_bits().to_le_bytes() {
                     h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
@@ -531,18 +576,17 @@ impl Agent {
     /// Test hook: the actor's parameters, writable.
     #[doc(hidden)]
     pub fn actor_params_mut(&mut self) -> &mut [f32] {
-        &mut self.actor.params
+        &mut self.actor.net.params
     }
 
     /// The critics' summed loss and mean Q value on the minibatch.
     fn critic_stats(&self, b: usize, stats: &mut UpdateStats) {
-        let c0 = self.critics[0].lock().expect("lock");
-        let c1 = self.critics[1].lock().expect("lock");
+        let [c0, c1] = &self.critics;
         stats.critic_loss = c0.loss + c1.loss;
         stats.q_mean = (c0.q.iter().chain(&c1.q).sum::<f32>()) / (2 * b) as f32;
-        if !c0.finite {
+        if !c0.unit.finite {
             stats.non_finite = Some("qf1");
-        } else if !c1.finite {
+        } else if !c1.unit.finite {
             stats.non_finite = Some("qf2");
         }
     }
@@ -567,210 +611,97 @@ impl Agent {
         }
     }
 
-    /// [`Agent::actor_gradient`], then one Adam step. Returns whether the actor's parameters
-    /// are all finite after it.
-    fn actor_step(&mut self, obs: &[f32], b: usize) -> bool {
+    /// [`Agent::actor_gradient`], then one Adam step; notes a non-finite actor parameter.
+    fn actor_step(&mut self, obs: &[f32], b: usize, stats: &mut UpdateStats) {
         self.actor_gradient(obs, b);
-        self.actor_adam
-            .step(&mut self.actor.params, &self.actor_grads)
+        if !self.actor.step() && stats.non_finite.is_none() {
+            stats.non_finite = Some("actor");
+        }
     }
 
     /// Given each critic's input gradient of the actor loss: sums their action columns and goes
-    /// back through the tanh-Gaussian head and the actor into `actor_grads`.
+    /// back through the tanh-Gaussian head and the actor into the actor's gradient.
     fn actor_gradient(&mut self, obs: &[f32], b: usize) {
         let (od, ad) = (self.obs_dim, self.act_dim);
-        {
-            let c0 = self.critics[0].lock().expect("lock");
-            let c1 = self.critics[1].lock().expect("lock");
-            let w = od + ad;
-            for i in 0..b {
-                for j in 0..ad {
-                    self.d_action[i * ad + j] = c0.dx[i * w + od + j] + c1.dx[i * w + od + j];
-                }
+        let [c0, c1] = &self.critics;
+        let w = od + ad;
+        for i in 0..b {
+            for j in 0..ad {
+                self.d_action[i * ad + j] = c0.dx[i * w + od + j] + c1.dx[i * w + od + j];
             }
         }
         self.sample_pi
             .backward(&self.d_action, &self.d_log_prob, b, &mut self.d_out);
-        self.actor.backward(
-            obs,
-            b,
-            &mut self.actor_ws[1],
-            &self.d_out[..b * 2 * ad],
-            Some(&mut self.actor_grads),
-            None,
-        );
+        self.actor.backward(obs, b, &self.d_out[..b * 2 * ad], None);
     }
 
-    fn update_sac_v(&mut self, batch: &Batch) -> UpdateStats {
-        let b = batch.size;
-        let (od, ad) = (self.obs_dim, self.act_dim);
-        let alpha = self.alpha();
-        let gamma = self.config.gamma as f32;
-        let bounds = self.bounds();
-        let scale = self.config.reward_scale as f32;
-        let update_actor = self
-            .updates
-            .is_multiple_of(self.config.actor_update_interval);
-        let value = self
-            .value
-            .as_ref()
-            .expect("value variant has a value network");
-
-        // Actor forward on s and a sample a~ ~ pi(.|s).
-        fill_normal(&mut self.rng, &mut self.eps[..b * ad]);
-        self.actor.forward(&batch.obs, b, &mut self.actor_ws[1]);
-        self.sample_pi.sample(
-            self.actor.output(b, &self.actor_ws[1]),
-            &self.eps[..b * ad],
-            b,
-            bounds,
-        );
-        concat_rows(&batch.obs, od, &batch.action, ad, &mut self.sa);
-        concat_rows(&batch.obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
-
-        // 1. Targets, from the current parameters: Q(s, a~) per critic, V(s), V_target(s').
-        {
-            let critics = &self.critics;
-            let s_pi = &self.s_pi;
-            self.pool.run(3, &|k| {
-                if k < 2 {
-                    let mut c = critics[k].lock().expect("task lock");
-                    let c = &mut *c;
-                    let out = c.net.forward(s_pi, b, &mut c.ws);
-                    c.q_pi.copy_from_slice(out);
-                } else {
-                    let mut v = value.lock().expect("task lock");
-                    let v = &mut *v;
-                    let out = v.net.forward(&batch.obs, b, &mut v.ws);
-                    v.v.copy_from_slice(out);
-                    let out = v.target.forward(&batch.next_obs, b, &mut v.ws_target);
-                    v.v_next.copy_from_slice(out);
-                }
-            });
+    /// Every network in a fixed order: actor, qf1, qf2, qf1_target, qf2_target, then vf and
+    /// vf_target in the value variant.
+    fn network_refs(&self) -> Vec<&Mlp> {
+        let [c0, c1] = &self.critics;
+        let mut out = vec![&self.actor.net, &c0.unit.net, &c1.unit.net];
+        out.extend(c0.unit.target.as_ref());
+        out.extend(c1.unit.target.as_ref());
+        if let Some(v) = &self.value {
+            out.extend(v.unit.networks());
         }
-        let mut stats = UpdateStats::default();
-        {
-            let c0 = self.critics[0].lock().expect("lock");
-            let c1 = self.critics[1].lock().expect("lock");
-            let v = value.lock().expect("lock");
-            // Q target: reward_scale r + gamma (1 - terminated) V_target(s').
-            bellman_target(
-                &batch.reward,
-                &batch.terminated,
-                &v.v_next,
-                scale,
-                gamma,
-                &mut self.y,
-            );
-            // V target: min Q(s, a~) - alpha log pi(a~|s).
-            soft_value(
-                &c0.q_pi,
-                &c1.q_pi,
-                &self.sample_pi.log_prob[..b],
-                alpha,
-                &mut self.v_target,
-            );
-        }
-        stats.actor_loss = actor_loss_at_s_pi(
-            &self.critics,
-            &self.sample_pi.log_prob[..b],
-            alpha,
-            &mut self.d_q,
-            &mut self.d_log_prob,
-        );
-        // 2. Critics and value network: actor-pass input gradients first (they need the
-        // forward on s_pi), then each regression and Adam step.
-        {
-            let critics = &self.critics;
-            let (sa, s_pi, y, d_q, vt) = (&self.sa, &self.s_pi, &self.y, &self.d_q, &self.v_target);
-            self.pool.run(3, &|k| {
-                if k < 2 {
-                    let mut c = critics[k].lock().expect("task lock");
-                    let c = &mut *c;
-                    if update_actor {
-                        c.net
-                            .backward(s_pi, b, &mut c.ws, &d_q[k][..b], None, Some(&mut c.dx));
-                    }
-                    // 0.5 * MSE, as in the paper.
-                    c.regress(sa, y, b, 0.5);
-                } else {
-                    let mut v = value.lock().expect("task lock");
-                    let v = &mut *v;
-                    v.loss = mse(&v.v, vt, 0.5, &mut v.dv);
-                    v.net
-                        .backward(&batch.obs, b, &mut v.ws, &v.dv, Some(&mut v.grads), None);
-                    v.finite = v.adam.step(&mut v.net.params, &v.grads);
-                }
-            });
-        }
-        self.critic_stats(b, &mut stats);
-        {
-            let v = value.lock().expect("lock");
-            stats.value_loss = v.loss;
-            if !v.finite && stats.non_finite.is_none() {
-                stats.non_finite = Some("vf");
-            }
-        }
-        if update_actor {
-            // 3. Actor.
-            if !self.actor_step(&batch.obs, b) && stats.non_finite.is_none() {
-                stats.non_finite = Some("actor");
-            }
-            // 4. Temperature (fixed unless autotune is on).
-            self.temperature_step(b, &mut stats);
-        } else {
-            stats.actor_loss = 0.0;
-        }
-        stats.actor_updated = update_actor;
-        // 5. Polyak averaging of the target value network.
-        if self
-            .updates
-            .is_multiple_of(self.config.target_update_interval)
-        {
-            let value = self.value.as_ref().expect("value variant");
-            let mut v = value.lock().expect("lock");
-            let v = &mut *v;
-            v.target.polyak_from(&v.net, self.config.tau as f32);
-        }
-        self.updates += 1;
-        stats.alpha = self.alpha();
-        stats
+        out
     }
 
     /// Every network, in a fixed order: actor, qf1, qf2, qf1_target, qf2_target, then vf and
     /// vf_target in the value variant.
     pub fn networks(&self) -> Vec<Mlp> {
-        let mut out = vec![self.actor.clone()];
-        let c: Vec<_> = self
-            .critics
-            .iter()
-            .map(|c| c.lock().expect("lock"))
-            .collect();
-        out.push(c[0].net.clone());
-        out.push(c[1].net.clone());
-        out.push(c[0].target.clone());
-        out.push(c[1].target.clone());
-        if let Some(v) = &self.value {
-            let v = v.lock().expect("lock");
-            out.push(v.net.clone());
-            out.push(v.target.clone());
-        }
-        out
+        self.network_refs().into_iter().cloned().collect()
     }
 
     /// The name of the first network with a non-finite parameter, if any.
     pub fn first_non_finite_network(&self) -> Option<String> {
-        let bad = |n: &Mlp| (!n.is_finite()).then(|| n.name().to_string());
-        if let Some(name) = bad(&self.actor) {
-            return Some(name);
-        }
+        std::iter::once(&self.actor)
+            .chain(self.critics.iter().map(|c| &c.unit))
+            .chain(self.value.iter().map(|v| &v.unit))
+            .find_map(|u| u.first_non_finite())
+            .map(str::to_string)
+    }
+
+    /// Adds every network, target and optimizer state to a checkpoint's tensors (and the
+    /// temperature), and returns the counters `state.json` keeps.
+    pub(crate) fn save(&self, out: &mut TensorsOut) -> AgentCounters {
+        self.actor.save(out);
         for c in &self.critics {
-            let c = c.lock().expect("lock");
-            if let Some(name) = bad(&c.net).or_else(|| bad(&c.target)) {
-                return Some(name);
-            }
+            c.unit.save(out);
         }
-        let v = self.value.as_ref()?.lock().expect("lock");
-        bad(&v.net).or_else(|| bad(&v.target))
+        if let Some(v) = &self.value {
+            v.unit.save(out);
+        }
+        out.scalar("log_alpha", self.log_alpha);
+        AgentCounters {
+            updates: self.updates,
+            log_alpha: self.log_alpha,
+            alpha_adam: [self.alpha_adam.m[0], self.alpha_adam.v[0]],
+            alpha_adam_steps: self.alpha_adam.t,
+            rng: self.rng.clone(),
+        }
+    }
+
+    /// Reads back what [`Agent::save`] wrote.
+    pub(crate) fn load(
+        &mut self,
+        input: &TensorsIn,
+        counters: &AgentCounters,
+    ) -> Result<(), SacError> {
+        self.actor.load(input)?;
+        for c in &mut self.critics {
+            c.unit.load(input)?;
+        }
+        if let Some(v) = &mut self.value {
+            v.unit.load(input)?;
+        }
+        self.log_alpha = input.scalar("log_alpha")?;
+        self.alpha_adam.m[0] = counters.alpha_adam[0];
+        self.alpha_adam.v[0] = counters.alpha_adam[1];
+        self.alpha_adam.t = counters.alpha_adam_steps;
+        self.updates = counters.updates;
+        self.rng = counters.rng.clone();
+        Ok(())
     }
 }

@@ -218,6 +218,65 @@ fn load_network(
     Ok(())
 }
 
+/// Tensors on their way into a checkpoint: the model file's, the optimizer file's, and each
+/// optimizer's step count (kept in `state.json`).
+#[derive(Debug, Default)]
+pub(crate) struct TensorsOut {
+    model: Vec<(String, Vec<usize>, Vec<u8>)>,
+    optim: Vec<(String, Vec<usize>, Vec<u8>)>,
+    adam_steps: BTreeMap<String, u64>,
+}
+
+impl TensorsOut {
+    /// A network's parameters, by their names.
+    pub fn network(&mut self, net: &Mlp) {
+        self.model.extend(network_tensors(net, &net.params, ""));
+    }
+
+    /// A network's Adam moments (PyTorch's `exp_avg` and `exp_avg_sq`) and step count.
+    pub fn optimizer(&mut self, net: &Mlp, adam: &Adam) {
+        self.optim.extend(network_tensors(net, &adam.m, ".exp_avg"));
+        self.optim
+            .extend(network_tensors(net, &adam.v, ".exp_avg_sq"));
+        self.adam_steps.insert(net.name().to_string(), adam.t);
+    }
+
+    /// A scalar parameter of the model file.
+    pub fn scalar(&mut self, name: &str, value: f32) {
+        self.model
+            .push((name.to_string(), vec![1], le_bytes(&[value])));
+    }
+}
+
+/// A checkpoint's tensors being read back (each file checked against its digest first).
+pub(crate) struct TensorsIn<'a> {
+    model: SafeTensors<'a>,
+    model_path: &'a Path,
+    optim: SafeTensors<'a>,
+    optim_path: &'a Path,
+    adam_steps: &'a BTreeMap<String, u64>,
+}
+
+impl TensorsIn<'_> {
+    /// Reads a network's parameters.
+    pub fn network(&self, net: &mut Mlp) -> Result<(), SacError> {
+        load_network(&self.model, self.model_path, net, |n| &mut n.params, "")
+    }
+
+    /// Reads a network's Adam moments and step count.
+    pub fn optimizer(&self, net: &Mlp, adam: &mut Adam) -> Result<(), SacError> {
+        let t = self.adam_steps.get(net.name()).copied().unwrap_or(0);
+        load_adam(&self.optim, self.optim_path, net, adam, t)
+    }
+
+    /// Reads a scalar parameter of the model file.
+    pub fn scalar(&self, name: &str) -> Result<f32, SacError> {
+        let mut v = [0.0f32];
+        load_tensor(&self.model, self.model_path, name, &[1], &mut v)?;
+        Ok(v[0])
+    }
+}
+
 /// The complete checkpoints of a run, oldest first.
 pub fn list_checkpoints(run_dir: &Path) -> Vec<CheckpointInfo> {
     let Ok(entries) = std::fs::read_dir(run_dir.join("checkpoints")) else {
@@ -267,32 +326,14 @@ impl Trainer {
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(|e| err(&tmp, format!("cannot create: {e}")))?;
 
-        let agent = &self.agent;
-        let mut model = network_tensors(&agent.actor, &agent.actor.params, "");
-        let mut optim = network_tensors(&agent.actor, &agent.actor_adam.m, ".exp_avg");
-        optim.extend(network_tensors(
-            &agent.actor,
-            &agent.actor_adam.v,
-            ".exp_avg_sq",
-        ));
-        let mut adam_steps = BTreeMap::new();
-        adam_steps.insert("actor".to_string(), agent.actor_adam.t);
-        let mut add = |net: &Mlp, target: &Mlp, adam: &Adam| {
-            model.extend(network_tensors(net, &net.params, ""));
-            model.extend(network_tensors(target, &target.params, ""));
-            optim.extend(network_tensors(net, &adam.m, ".exp_avg"));
-            optim.extend(network_tensors(net, &adam.v, ".exp_avg_sq"));
-            adam_steps.insert(net.name().to_string(), adam.t);
-        };
-        for c in &agent.critics {
-            let c = c.lock().expect("lock");
-            add(&c.net, &c.target, &c.adam);
-        }
-        if let Some(v) = &agent.value {
-            let v = v.lock().expect("lock");
-            add(&v.net, &v.target, &v.adam);
-        }
-        model.push(("log_alpha".into(), vec![1], le_bytes(&[agent.log_alpha])));
+        let mut tensors = TensorsOut::default();
+        let agent = self.agent.save(&mut tensors);
+        let TensorsOut {
+            model,
+            optim,
+            mut adam_steps,
+        } = tensors;
+        adam_steps.insert("log_alpha".into(), agent.alpha_adam_steps);
         let mut files = BTreeMap::new();
         let model_bytes = serialize_tensors(&model, &tmp.join(MODEL))?;
         files.insert(
@@ -309,34 +350,11 @@ impl Trainer {
         let replay = if self.config.save_replay {
             let b = &self.buffer;
             let rows = b.len();
-            let (od, ad) = (b.obs_dim(), b.act_dim());
-            let tensors = vec![
-                (
-                    "obs".to_string(),
-                    vec![rows, od],
-                    le_bytes(&b.obs[..rows * od]),
-                ),
-                (
-                    "action".to_string(),
-                    vec![rows, ad],
-                    le_bytes(&b.action[..rows * ad]),
-                ),
-                (
-                    "reward".to_string(),
-                    vec![rows],
-                    le_bytes(&b.reward[..rows]),
-                ),
-                (
-                    "next_obs".to_string(),
-                    vec![rows, od],
-                    le_bytes(&b.next_obs[..rows * od]),
-                ),
-                (
-                    "terminated".to_string(),
-                    vec![rows],
-                    le_bytes(&b.terminated[..rows]),
-                ),
-            ];
+            let tensors: Vec<_> = b
+                .columns()
+                .into_iter()
+                .map(|(name, shape, values)| (name.to_string(), shape, le_bytes(values)))
+                .collect();
             let bytes = serialize_tensors(&tensors, &tmp.join(REPLAY))?;
             files.insert(REPLAY.to_string(), write_synced(&tmp.join(REPLAY), &bytes)?);
             Some(ReplayState {
@@ -360,13 +378,9 @@ impl Trainer {
             updates: agent.updates,
             last_eval: self.last_eval,
             log_alpha: agent.log_alpha,
-            alpha_adam: [agent.alpha_adam.m[0], agent.alpha_adam.v[0]],
-            adam_steps: {
-                let mut s = adam_steps;
-                s.insert("log_alpha".into(), agent.alpha_adam.t);
-                s
-            },
-            agent_rng: agent.rng.clone(),
+            alpha_adam: agent.alpha_adam,
+            adam_steps,
+            agent_rng: agent.rng,
             venv: self.venv.snapshot(),
             replay,
             metrics_since_row: self.acc.clone(),
@@ -457,41 +471,21 @@ impl Trainer {
         let optim_bytes = read_checked(dir, OPTIMIZER, &state.files)?;
         let optim = SafeTensors::deserialize(&optim_bytes)
             .map_err(|e| err(&optim_path, format!("not a valid safetensors file: {e}")))?;
-        let steps = |name: &str| state.adam_steps.get(name).copied().unwrap_or(0);
-
-        let agent = &mut trainer.agent;
-        load_network(&model, &model_path, &mut agent.actor, |n| &mut n.params, "")?;
-        load_adam(
-            &optim,
-            &optim_path,
-            &agent.actor,
-            &mut agent.actor_adam,
-            steps("actor"),
-        )?;
-        let load_unit =
-            |net: &mut Mlp, target: &mut Mlp, adam: &mut Adam| -> Result<(), SacError> {
-                load_network(&model, &model_path, net, |n| &mut n.params, "")?;
-                load_network(&model, &model_path, target, |n| &mut n.params, "")?;
-                load_adam(&optim, &optim_path, net, adam, steps(net.name()))
-            };
-        for c in &agent.critics {
-            let mut c = c.lock().expect("lock");
-            let c = &mut *c;
-            load_unit(&mut c.net, &mut c.target, &mut c.adam)?;
-        }
-        if let Some(v) = &agent.value {
-            let mut v = v.lock().expect("lock");
-            let v = &mut *v;
-            load_unit(&mut v.net, &mut v.target, &mut v.adam)?;
-        }
-        let mut la = [0.0f32];
-        load_tensor(&model, &model_path, "log_alpha", &[1], &mut la)?;
-        agent.log_alpha = la[0];
-        agent.alpha_adam.m[0] = state.alpha_adam[0];
-        agent.alpha_adam.v[0] = state.alpha_adam[1];
-        agent.alpha_adam.t = steps("log_alpha");
-        agent.updates = state.updates;
-        agent.rng = state.agent_rng.clone();
+        let tensors = TensorsIn {
+            model,
+            model_path: &model_path,
+            optim,
+            optim_path: &optim_path,
+            adam_steps: &state.adam_steps,
+        };
+        let counters = crate::agent::AgentCounters {
+            updates: state.updates,
+            log_alpha: state.log_alpha,
+            alpha_adam: state.alpha_adam,
+            alpha_adam_steps: state.adam_steps.get("log_alpha").copied().unwrap_or(0),
+            rng: state.agent_rng.clone(),
+        };
+        trainer.agent.load(&tensors, &counters)?;
 
         if need_replay {
             let Some(rs) = &state.replay else {
@@ -510,32 +504,17 @@ impl Trainer {
             let bytes = read_checked(dir, REPLAY, &state.files)?;
             let st = SafeTensors::deserialize(&bytes)
                 .map_err(|e| err(&path, format!("not a valid safetensors file: {e}")))?;
-            let b = &mut trainer.buffer;
-            let (od, ad, rows) = (b.obs_dim(), b.act_dim(), rs.len);
-            if rows > b.capacity() {
-                return Err(err(
-                    &path,
-                    format!("{rows} transitions exceed buffer_size {}", b.capacity()),
-                ));
-            }
-            load_tensor(&st, &path, "obs", &[rows, od], &mut b.obs[..rows * od])?;
-            load_tensor(
-                &st,
-                &path,
-                "action",
-                &[rows, ad],
-                &mut b.action[..rows * ad],
+            trainer.buffer.load_columns(
+                rs.len,
+                rs.cursor,
+                |name, shape, out| load_tensor(&st, &path, name, shape, out),
+                |capacity| {
+                    err(
+                        &path,
+                        format!("{} transitions exceed buffer_size {capacity}", rs.len),
+                    )
+                },
             )?;
-            load_tensor(&st, &path, "reward", &[rows], &mut b.reward[..rows])?;
-            load_tensor(
-                &st,
-                &path,
-                "next_obs",
-                &[rows, od],
-                &mut b.next_obs[..rows * od],
-            )?;
-            load_tensor(&st, &path, "terminated", &[rows], &mut b.terminated[..rows])?;
-            b.set_fill(rows, rs.cursor);
             trainer
                 .venv
                 .restore(&state.venv)

@@ -29,6 +29,7 @@ pub mod policy;
 mod replay;
 pub mod run_folder;
 mod simd;
+mod trained;
 mod trainer;
 
 pub use adam::{Adam, AdamConfig};

@@ -79,11 +79,11 @@ pub struct ReplayBuffer {
     len: usize,
     next: usize,
     /// `capacity x obs_dim`.
-    pub(crate) obs: Vec<f32>,
-    pub(crate) action: Vec<f32>,
-    pub(crate) reward: Vec<f32>,
-    pub(crate) next_obs: Vec<f32>,
-    pub(crate) terminated: Vec<f32>,
+    obs: Vec<f32>,
+    action: Vec<f32>,
+    reward: Vec<f32>,
+    next_obs: Vec<f32>,
+    terminated: Vec<f32>,
 }
 
 impl ReplayBuffer {
@@ -224,9 +224,38 @@ impl ReplayBuffer {
         }
     }
 
-    /// Restores length and cursor after loading columns (checkpoint).
-    pub(crate) fn set_fill(&mut self, len: usize, next: usize) {
-        self.len = len.min(self.capacity);
-        self.next = next % self.capacity.max(1);
+    /// The stored columns as named tensors `(name, shape, values)`, for a checkpoint.
+    pub(crate) fn columns(&self) -> [(&'static str, Vec<usize>, &[f32]); 5] {
+        let (rows, od, ad) = (self.len, self.obs_dim, self.act_dim);
+        [
+            ("obs", vec![rows, od], &self.obs[..rows * od]),
+            ("action", vec![rows, ad], &self.action[..rows * ad]),
+            ("reward", vec![rows], &self.reward[..rows]),
+            ("next_obs", vec![rows, od], &self.next_obs[..rows * od]),
+            ("terminated", vec![rows], &self.terminated[..rows]),
+        ]
+    }
+
+    /// Reads back [`ReplayBuffer::columns`] of `rows` transitions with `cursor`: `read(name,
+    /// shape, out)` fills each column. Refuses more rows than the buffer holds.
+    pub(crate) fn load_columns<E>(
+        &mut self,
+        rows: usize,
+        cursor: usize,
+        mut read: impl FnMut(&str, &[usize], &mut [f32]) -> Result<(), E>,
+        too_many: impl FnOnce(usize) -> E,
+    ) -> Result<(), E> {
+        if rows > self.capacity {
+            return Err(too_many(self.capacity));
+        }
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        read("obs", &[rows, od], &mut self.obs[..rows * od])?;
+        read("action", &[rows, ad], &mut self.action[..rows * ad])?;
+        read("reward", &[rows], &mut self.reward[..rows])?;
+        read("next_obs", &[rows, od], &mut self.next_obs[..rows * od])?;
+        read("terminated", &[rows], &mut self.terminated[..rows])?;
+        self.len = rows;
+        self.next = cursor % self.capacity.max(1);
+        Ok(())
     }
 }
