@@ -45,20 +45,28 @@ pub(crate) struct Critic {
     /// Target Q(s', a').
     q_next: Vec<f32>,
     dq: Vec<f32>,
-    /// Input gradient of the actor loss through this critic (at `s_pi`).
-    dx: Vec<f32>,
+    /// The actor loss's gradient with respect to this critic's action input (at `s_pi`),
+    /// `batch x act_dim`.
+    d_action: Vec<f32>,
     loss: f32,
 }
 
 impl Critic {
-    fn new(name: &str, sizes: &[usize], batch: usize, adam: AdamConfig, rng: &mut SimRng) -> Self {
+    fn new(
+        name: &str,
+        sizes: &[usize],
+        act_dim: usize,
+        batch: usize,
+        adam: AdamConfig,
+        rng: &mut SimRng,
+    ) -> Self {
         Critic {
             unit: TrainedNet::new(name, sizes, batch, adam, true, rng),
             q: vec![0.0; batch],
             q_pi: vec![0.0; batch],
             q_next: vec![0.0; batch],
             dq: vec![0.0; batch],
-            dx: vec![0.0; batch * sizes[0]],
+            d_action: vec![0.0; batch * act_dim],
             loss: 0.0,
         }
     }
@@ -76,11 +84,18 @@ impl Critic {
         self.q_pi.copy_from_slice(self.unit.forward(s_pi, batch));
     }
 
-    /// The actor loss's gradient `d_q` back to this critic's input at `s_pi`, after
-    /// [`Critic::q_at_policy`].
+    /// The actor loss's gradient `d_q` back to this critic's action input at `s_pi` (its last
+    /// `act_dim` columns; the observation's are never needed), after [`Critic::q_at_policy`].
     fn policy_input_gradient(&mut self, s_pi: &[f32], batch: usize, d_q: &[f32]) {
-        self.unit
-            .input_gradient(s_pi, batch, &d_q[..batch], &mut self.dx);
+        let inputs = self.unit.net.inputs();
+        let act_dim = self.d_action.len() / self.q.len();
+        self.unit.input_gradient(
+            s_pi,
+            batch,
+            &d_q[..batch],
+            inputs - act_dim..inputs,
+            &mut self.d_action[..batch * act_dim],
+        );
     }
 }
 
@@ -98,6 +113,42 @@ pub(crate) struct ValueNet {
 enum Part<'a> {
     Critic(&'a mut Critic),
     Value(&'a mut ValueNet),
+}
+
+/// The rows `start..start + rows` of the minibatch's actor pass on `s`: their workspace and
+/// their share of the actor's gradient. The update splits the actor's pass into two such blocks
+/// whatever the thread count, and adds their gradients in a fixed order.
+#[derive(Debug)]
+struct RowBlock {
+    start: usize,
+    rows: usize,
+    ws: MlpWorkspace,
+    grads: Vec<f32>,
+}
+
+impl RowBlock {
+    /// The two blocks of a `batch`-row minibatch (the first takes the odd row).
+    fn split(net: &Mlp, batch: usize) -> [RowBlock; 2] {
+        let first = batch.div_ceil(2);
+        [(0, first), (first, batch - first)].map(|(start, rows)| RowBlock {
+            start,
+            rows,
+            ws: net.workspace(rows),
+            grads: vec![0.0; net.params.len()],
+        })
+    }
+
+    /// This block's rows of a `width`-column row-major matrix.
+    fn of<'a>(&self, m: &'a [f32], width: usize) -> &'a [f32] {
+        &m[self.start * width..(self.start + self.rows) * width]
+    }
+}
+
+/// One actor pass on its own task: `rows` rows of `x` into `ws`.
+struct ActorPass<'a> {
+    x: &'a [f32],
+    rows: usize,
+    ws: &'a mut MlpWorkspace,
 }
 
 /// What one update does, decided before it starts.
@@ -126,10 +177,14 @@ pub struct Agent {
     config: SacConfig,
     obs_dim: usize,
     act_dim: usize,
-    /// The actor; its workspace holds the pass on `s`.
+    /// The actor; its gradient is the sum of its two row blocks'.
     actor: TrainedNet,
+    /// The actor's pass on `s` in two fixed row blocks, one task each (forward and backward).
+    actor_rows: [RowBlock; 2],
     /// The actor's pass on `s'` (for the target of the twin-Q variant).
     actor_ws_next: MlpWorkspace,
+    /// The actor's output on `s`, both row blocks gathered.
+    pi_out: Vec<f32>,
     critics: [Critic; 2],
     value: Option<ValueNet>,
     log_alpha: f32,
@@ -208,18 +263,19 @@ impl Agent {
             eps: config.adam_eps as f32,
         };
         // Initialised in this order from one generator: actor, qf1, qf2, vf.
+        // The actor's passes on `s` run in its row blocks (its own workspace stays empty).
         let actor = TrainedNet::new(
             "actor",
             &sizes(obs_dim, 2 * act_dim),
-            b,
+            0,
             adam(config.actor_lr),
             false,
             &mut rng,
         );
         let critic_sizes = sizes(obs_dim + act_dim, 1);
         let critic_lr = adam(config.critic_lr);
-        let qf1 = Critic::new("qf1", &critic_sizes, b, critic_lr, &mut rng);
-        let qf2 = Critic::new("qf2", &critic_sizes, b, critic_lr, &mut rng);
+        let qf1 = Critic::new("qf1", &critic_sizes, act_dim, b, critic_lr, &mut rng);
+        let qf2 = Critic::new("qf2", &critic_sizes, act_dim, b, critic_lr, &mut rng);
         let value = (config.variant == Variant::SacV).then(|| ValueNet {
             unit: TrainedNet::new("vf", &sizes(obs_dim, 1), b, critic_lr, true, &mut rng),
             v: vec![0.0; b],
@@ -230,7 +286,9 @@ impl Agent {
         Agent {
             obs_dim,
             act_dim,
+            actor_rows: RowBlock::split(&actor.net, b),
             actor_ws_next: actor.net.workspace(b),
+            pi_out: vec![0.0; b * 2 * act_dim],
             act_ws: actor.net.workspace(1),
             act_obs: vec![0.0; obs_dim],
             act_sample: PolicySample::new(act_dim, 1),
@@ -355,28 +413,25 @@ impl Agent {
     }
 
     /// The actor's forward passes and samples: `a~ ~ pi(.|s)` in both variants, and
-    /// `a' ~ pi(.|s')` for the twin-Q target (one task each); the critics' input rows.
+    /// `a' ~ pi(.|s')` for the twin-Q target; the critics' input rows.
     fn sample_policy(&mut self, batch: &Batch, plan: Plan) {
         let b = plan.b;
         let (od, ad) = (self.obs_dim, self.act_dim);
         let bounds = self.bounds();
         let twin_q = self.config.variant == Variant::Sac;
+        let noise = if twin_q { 2 * b * ad } else { b * ad };
+        fill_normal(&mut self.rng, &mut self.eps[..noise]);
+        // The actor's parameters do not change before the actor step.
+        self.actor_forward(&batch.obs, twin_q.then_some(&batch.next_obs[..]), b);
         if twin_q {
-            // The actor's parameters do not change before the actor step.
-            fill_normal(&mut self.rng, &mut self.eps[..2 * b * ad]);
-            let net = &self.actor.net;
-            let mut passes = [
-                (&batch.next_obs[..], &mut self.actor_ws_next),
-                (&batch.obs[..], &mut self.actor.ws),
-            ];
-            self.pool.run_each(&mut passes, &|_, (x, ws)| {
-                net.forward(x, b, ws);
-            });
             let (eps_next, eps_pi) = self.eps[..2 * b * ad].split_at(b * ad);
-            self.sample_next
-                .sample(net.output(b, &self.actor_ws_next), eps_next, b, bounds);
-            self.sample_pi
-                .sample(net.output(b, &self.actor.ws), eps_pi, b, bounds);
+            self.sample_next.sample(
+                self.actor.net.output(b, &self.actor_ws_next),
+                eps_next,
+                b,
+                bounds,
+            );
+            self.sample_pi.sample(&self.pi_out, eps_pi, b, bounds);
             concat_rows(
                 &batch.next_obs,
                 od,
@@ -385,12 +440,51 @@ impl Agent {
                 &mut self.s2a2,
             );
         } else {
-            fill_normal(&mut self.rng, &mut self.eps[..b * ad]);
-            let out = self.actor.forward(&batch.obs, b);
-            self.sample_pi.sample(out, &self.eps[..b * ad], b, bounds);
+            self.sample_pi
+                .sample(&self.pi_out, &self.eps[..b * ad], b, bounds);
         }
         concat_rows(&batch.obs, od, &batch.action, ad, &mut self.sa);
         concat_rows(&batch.obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
+    }
+
+    /// The actor's forward on `obs` in its two row blocks (into `pi_out`), and on `next_obs`
+    /// when given, all as tasks of one pool call.
+    fn actor_forward(&mut self, obs: &[f32], next_obs: Option<&[f32]>, b: usize) {
+        let od = self.obs_dim;
+        let [r0, r1] = &mut self.actor_rows;
+        let blocks = [
+            ActorPass {
+                x: r0.of(obs, od),
+                rows: r0.rows,
+                ws: &mut r0.ws,
+            },
+            ActorPass {
+                x: r1.of(obs, od),
+                rows: r1.rows,
+                ws: &mut r1.ws,
+            },
+        ];
+        let next = next_obs.map(|x| ActorPass {
+            x,
+            rows: b,
+            ws: &mut self.actor_ws_next,
+        });
+        let net = &self.actor.net;
+        let run = |_: usize, p: &mut ActorPass| {
+            net.forward(p.x, p.rows, p.ws);
+        };
+        match next {
+            Some(next) => {
+                let [a, b] = blocks;
+                self.pool.run_each(&mut [next, a, b], &run);
+            }
+            None => self.pool.run_each(&mut { blocks }, &run),
+        }
+        let w = 2 * self.act_dim;
+        for r in &self.actor_rows {
+            let out = net.output(r.rows, &r.ws);
+            self.pi_out[r.start * w..(r.start + r.rows) * w].copy_from_slice(out);
+        }
     }
 
     /// Twin-Q critics: the target `y = r + gamma (1 - terminated) (min Q'(s', a') - alpha log
@@ -544,8 +638,8 @@ impl Agent {
             target: false,
         };
         let bounds = self.bounds();
-        let out = self.actor.forward(obs, b);
-        self.sample_pi.sample(out, eps, b, bounds);
+        self.actor_forward(obs, None, b);
+        self.sample_pi.sample(&self.pi_out, eps, b, bounds);
         concat_rows(obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
         for c in &mut self.critics {
             c.q_at_policy(&self.s_pi, b);
@@ -624,15 +718,30 @@ impl Agent {
     fn actor_gradient(&mut self, obs: &[f32], b: usize) {
         let (od, ad) = (self.obs_dim, self.act_dim);
         let [c0, c1] = &self.critics;
-        let w = od + ad;
-        for i in 0..b {
-            for j in 0..ad {
-                self.d_action[i * ad + j] = c0.dx[i * w + od + j] + c1.dx[i * w + od + j];
-            }
+        for ((d, a), b) in self.d_action[..b * ad]
+            .iter_mut()
+            .zip(&c0.d_action)
+            .zip(&c1.d_action)
+        {
+            *d = a + b;
         }
         self.sample_pi
             .backward(&self.d_action, &self.d_log_prob, b, &mut self.d_out);
-        self.actor.backward(obs, b, &self.d_out[..b * 2 * ad], None);
+        // Each row block's gradient on its own task, then their sum in a fixed order.
+        let (net, d_out) = (&self.actor.net, &self.d_out);
+        self.pool.run_each(&mut self.actor_rows, &|_, r| {
+            let (x, dout) = (r.of(obs, od), r.of(d_out, 2 * ad));
+            net.backward(x, r.rows, &mut r.ws, dout, Some(&mut r.grads), None);
+        });
+        let [r0, r1] = &self.actor_rows;
+        for (g, (a, b)) in self
+            .actor
+            .grads
+            .iter_mut()
+            .zip(r0.grads.iter().zip(&r1.grads))
+        {
+            *g = a + b;
+        }
     }
 
     /// Every network in a fixed order: actor, qf1, qf2, qf1_target, qf2_target, then vf and

@@ -4,6 +4,10 @@ use crate::SimRng;
 use crate::gemm::{Mat, matmul};
 use crate::simd;
 
+/// Layers this narrow (the heads: one Q value, the actor's means and log-stds) skip GEMM: their
+/// forward is a dot product per output and their input gradient a sum of scaled weight rows.
+const THIN: usize = 8;
+
 /// Shape and place of one linear layer inside an [`Mlp`]'s flat parameter vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LinearShape {
@@ -159,14 +163,18 @@ impl Mlp {
                 &before[i - 1][..batch * l.inputs]
             };
             let bias = &self.params[l.bias..l.bias + l.outputs];
-            simd::fill_rows(out, bias);
             let w = &self.params[l.weight..l.weight + l.inputs * l.outputs];
-            matmul(
-                out,
-                Mat::rows(input, batch, l.inputs),
-                Mat::rows(w, l.outputs, l.inputs).t(),
-                true,
-            );
+            if l.outputs <= THIN {
+                simd::thin_forward(out, input, w, bias, l.inputs);
+            } else {
+                simd::fill_rows(out, bias);
+                matmul(
+                    out,
+                    Mat::rows(input, batch, l.inputs),
+                    Mat::rows(w, l.outputs, l.inputs).t(),
+                    true,
+                );
+            }
             if i != last {
                 simd::relu(out);
             }
@@ -188,8 +196,36 @@ impl Mlp {
         batch: usize,
         ws: &mut MlpWorkspace,
         dout: &[f32],
-        mut grads: Option<&mut [f32]>,
+        grads: Option<&mut [f32]>,
         dx: Option<&mut [f32]>,
+    ) {
+        let dx = dx.map(|dx| (dx, 0..self.inputs()));
+        self.backward_impl(x, batch, ws, dout, grads, dx);
+    }
+
+    /// The input gradient's columns `cols` only (`dx` is `batch x cols.len()`), after
+    /// [`Mlp::forward`] on the same `x` and workspace: parameters' gradients are not computed.
+    pub fn input_gradient_columns(
+        &self,
+        x: &[f32],
+        batch: usize,
+        ws: &mut MlpWorkspace,
+        dout: &[f32],
+        cols: std::ops::Range<usize>,
+        dx: &mut [f32],
+    ) {
+        assert!(cols.end <= self.inputs(), "input columns out of range");
+        self.backward_impl(x, batch, ws, dout, None, Some((dx, cols)));
+    }
+
+    fn backward_impl(
+        &self,
+        x: &[f32],
+        batch: usize,
+        ws: &mut MlpWorkspace,
+        dout: &[f32],
+        mut grads: Option<&mut [f32]>,
+        dx: Option<(&mut [f32], std::ops::Range<usize>)>,
     ) {
         let last = self.layers.len() - 1;
         assert_eq!(dout.len(), batch * self.outputs(), "output gradient size");
@@ -220,18 +256,30 @@ impl Mlp {
                 break;
             }
             let w = &self.params[l.weight..l.weight + l.inputs * l.outputs];
-            let target: &mut [f32] = if i == 0 {
-                dx.as_deref_mut().expect("need_dx")
-            } else {
-                &mut lower[i - 1][..batch * l.inputs]
+            let (target, cols): (&mut [f32], _) = match (i, dx.as_mut()) {
+                (0, Some((dx, cols))) => (&mut **dx, cols.clone()),
+                (0, None) => unreachable!("need_dx"),
+                _ => (&mut lower[i - 1][..batch * l.inputs], 0..l.inputs),
             };
-            // d input = delta W
-            matmul(
-                &mut target[..batch * l.inputs],
-                Mat::rows(delta, batch, l.outputs),
-                Mat::rows(w, l.outputs, l.inputs),
-                false,
-            );
+            let width = cols.len();
+            let target = &mut target[..batch * width];
+            // d input = delta W (its columns `cols`)
+            if l.outputs <= THIN {
+                simd::thin_input_gradient(target, delta, w, l.outputs, l.inputs, cols);
+            } else {
+                matmul(
+                    target,
+                    Mat::rows(delta, batch, l.outputs),
+                    Mat {
+                        data: &w[cols.start..],
+                        rows: l.outputs,
+                        cols: width,
+                        rs: l.inputs,
+                        cs: 1,
+                    },
+                    false,
+                );
+            }
             if i > 0 {
                 // Through the ReLU of the layer below: zero where its output was clamped.
                 simd::relu_mask(

@@ -131,6 +131,120 @@ dispatch! {
     }
 }
 
+/// Lanes of the dot-product accumulators: one AVX-512 vector (two AVX2 vectors).
+const LANES: usize = 16;
+
+/// `sum(a[p] * b[p])` in a fixed order at every vector width: lane `l` sums the products at
+/// `p = l, l + 16, ...`, the lanes are added pairwise (a tree), then the tail in order.
+#[inline(always)]
+pub(crate) fn dot_kernel(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let (a_body, a_tail) = a.split_at(a.len() - a.len() % LANES);
+    let (b_body, b_tail) = b.split_at(a_body.len());
+    for (x, y) in a_body.chunks_exact(LANES).zip(b_body.chunks_exact(LANES)) {
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for l in 0..width {
+            acc[l] += acc[l + width];
+        }
+    }
+    let mut sum = acc[0];
+    for (x, y) in a_tail.iter().zip(b_tail) {
+        sum += x * y;
+    }
+    sum
+}
+
+/// [`dot_kernel`] on AVX-512: the same lanes, tree and tail, so the same bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F, and `b` must be at least as long as `a`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn dot_avx512(a: &[f32], b: &[f32]) -> f32 {
+    use std::arch::x86_64::*;
+    let body = a.len() - a.len() % LANES;
+    let mut acc = _mm512_setzero_ps();
+    let mut p = 0;
+    while p < body {
+        // SAFETY: `p + LANES <= body <= a.len() <= b.len()`.
+        let (x, y) = unsafe {
+            (
+                _mm512_loadu_ps(a.as_ptr().add(p)),
+                _mm512_loadu_ps(b.as_ptr().add(p)),
+            )
+        };
+        acc = _mm512_add_ps(acc, _mm512_mul_ps(x, y));
+        p += LANES;
+    }
+    // The tree: lanes l + 8, then l + 4, l + 2, l + 1.
+    let lo = _mm512_castps512_ps256(acc);
+    let hi = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(acc), 1));
+    let s8 = _mm256_add_ps(lo, hi);
+    let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps(s8, 1));
+    let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+    let s1 = _mm_add_ss(s2, _mm_shuffle_ps(s2, s2, 1));
+    let mut sum = _mm_cvtss_f32(s1);
+    for (x, y) in a[body..].iter().zip(&b[body..]) {
+        sum += x * y;
+    }
+    sum
+}
+
+/// A thin layer's forward: `out[i, j] = bias[j] + dot(x[i, :], w[j, :])` for `x` of `rows x k`
+/// and `w` of `bias.len() x k` (PyTorch's layout), row-major; [`dot_kernel`]'s order at every
+/// vector width.
+pub(crate) fn thin_forward(out: &mut [f32], x: &[f32], w: &[f32], bias: &[f32], k: usize) {
+    let n = bias.len();
+    assert!(w.len() >= n * k, "weights too short");
+    let rows = |dot: &dyn Fn(&[f32], &[f32]) -> f32, out: &mut [f32]| {
+        for (o, xr) in out.chunks_exact_mut(n).zip(x.chunks_exact(k)) {
+            for (j, o) in o.iter_mut().enumerate() {
+                *o = bias[j] + dot(xr, &w[j * k..(j + 1) * k]);
+            }
+        }
+    };
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") {
+        // SAFETY: the CPU has AVX-512F; both rows passed have `k` elements.
+        return rows(&|a, b| unsafe { dot_avx512(a, b) }, out);
+    }
+    rows(&dot_kernel, out)
+}
+
+dispatch! {
+    /// A thin layer's input gradient: `dx[i, :] = sum over j of delta[i, j] w[j, cols]`, `j` in
+    /// order, for `delta` of `rows x n` and `w` of `n x k` (`cols` a range of its columns; `dx`
+    /// is `rows x cols.len()`).
+    pub(crate) fn thin_input_gradient(
+        dx: &mut [f32],
+        delta: &[f32],
+        w: &[f32],
+        n: usize,
+        k: usize,
+        cols: std::ops::Range<usize>,
+    ) {
+        let width = cols.len();
+        for (d, dr) in dx.chunks_exact_mut(width).zip(delta.chunks_exact(n)) {
+            let w0 = &w[cols.clone()];
+            for (d, w) in d.iter_mut().zip(w0) {
+                *d = dr[0] * w;
+            }
+            for (j, &g) in dr.iter().enumerate().skip(1) {
+                let wj = &w[j * k + cols.start..j * k + cols.end];
+                for (d, w) in d.iter_mut().zip(wj) {
+                    *d += g * w;
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,6 +326,55 @@ mod tests {
             let mut out = vec![0.0; width * 5];
             fill_rows(&mut out, &bias);
             assert!(out.chunks_exact(width).all(|r| r == &bias[..]));
+        }
+    }
+
+    /// The thin-layer kernels: the dispatched copies give the portable bits, and the values are
+    /// the products they name (within rounding), for widths around the lane count.
+    #[test]
+    fn thin_layer_kernels_match_the_portable_loop_and_the_product() {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (rows, k, n) in [
+            (5usize, 1usize, 1usize),
+            (7, 15, 4),
+            (9, 16, 2),
+            (3, 17, 1),
+            (4, 130, 3),
+        ] {
+            let x = data(rows * k, 7);
+            let w = data(n * k, 8);
+            let bias = data(n, 9);
+            let mut out = vec![0.0; rows * n];
+            thin_forward(&mut out, &x, &w, &bias, k);
+            let mut portable = vec![0.0; rows * n];
+            for i in 0..rows {
+                for j in 0..n {
+                    portable[i * n + j] =
+                        bias[j] + dot_kernel(&x[i * k..(i + 1) * k], &w[j * k..(j + 1) * k]);
+                    let exact: f64 = bias[j] as f64
+                        + (0..k)
+                            .map(|p| x[i * k + p] as f64 * w[j * k + p] as f64)
+                            .sum::<f64>();
+                    assert!((out[i * n + j] as f64 - exact).abs() < 1e-4 * (1.0 + exact.abs()));
+                }
+            }
+            assert_eq!(bits(&out), bits(&portable));
+
+            let delta = data(rows * n, 10);
+            for cols in [0..k, k / 2..k] {
+                let width = cols.len();
+                let mut dx = vec![7.0; rows * width];
+                thin_input_gradient(&mut dx, &delta, &w, n, k, cols.clone());
+                for i in 0..rows {
+                    for (c, p) in cols.clone().enumerate() {
+                        let mut want = delta[i * n] * w[p];
+                        for j in 1..n {
+                            want += delta[i * n + j] * w[j * k + p];
+                        }
+                        assert_eq!(dx[i * width + c].to_bits(), want.to_bits());
+                    }
+                }
+            }
         }
     }
 }

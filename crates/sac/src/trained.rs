@@ -68,11 +68,18 @@ impl TrainedNet {
             .backward(x, batch, &mut self.ws, dout, Some(&mut self.grads), dx);
     }
 
-    /// The input gradient only, after [`TrainedNet::forward`] on the same `x`: parameters and
-    /// their gradient are not touched.
-    pub fn input_gradient(&mut self, x: &[f32], batch: usize, dout: &[f32], dx: &mut [f32]) {
+    /// The input gradient's columns `cols` only, after [`TrainedNet::forward`] on the same
+    /// `x`: parameters and their gradient are not touched.
+    pub fn input_gradient(
+        &mut self,
+        x: &[f32],
+        batch: usize,
+        dout: &[f32],
+        cols: std::ops::Range<usize>,
+        dx: &mut [f32],
+    ) {
         self.net
-            .backward(x, batch, &mut self.ws, dout, None, Some(dx));
+            .input_gradient_columns(x, batch, &mut self.ws, dout, cols, dx);
     }
 
     /// One Adam step on `grads`; returns (and remembers) whether every parameter is finite.

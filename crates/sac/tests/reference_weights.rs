@@ -1,22 +1,21 @@
 //! Training is bit-identical to recorded weights: 50 updates of each variant and network size on
 //! a fixed minibatch, hashed (FNV-1a of every weight's bits), for 1 and 2 threads.
 //!
-//! Two recorded hashes, by the GEMM kernel the `gemm` crate picks at run time: with AVX-512 its
-//! kernels sum in another order than with AVX2 (a deliberate change of summation order, for
-//! speed). The elementwise kernels (`src/simd.rs`) give the same bits at every vector width, so
-//! the AVX2 hash is also that of the code before the rewrite. The policy's `tanh`/`exp` come
-//! from the C library: a machine with another libm may need its hash recorded
+//! The hashes are those of the current summation order. It changed on purpose twice, for
+//! speed: gemm's AVX-512 kernels (they sum in another order than its AVX2 ones), and then the
+//! actor's gradient as the sum of two fixed row blocks' (so both threads share the actor's
+//! backward), the thin heads' forward as a lane-wise dot product, and the critics' input
+//! gradient taken at the action columns only. Every other restructuring (the one-skeleton
+//! update, the trained-network unit) left every case bit-identical, which this test checked
+//! against hashes recorded before it. The elementwise kernels (`src/simd.rs`) give the same bits
+//! at every vector width; the GEMM kernels do not, so a machine without AVX-512 needs its hashes
+//! recorded, as does one whose C library computes `tanh`/`exp` differently
 //! (`cargo run --release -p sacsim-sac --example update_loop -- 50 1`).
 
 use std::sync::Arc;
 
 use sacsim_envs::WorkerPool;
 use sacsim_sac::{Agent, Batch, SacConfig, Variant};
-
-/// Recorded with AVX-512 GEMM kernels.
-const AVX512: u64 = 0xda82_501b_5d65_e70c;
-/// Recorded with AVX2 GEMM kernels; also the hash of the code before the speed work.
-const AVX2: u64 = 0xf086_975c_ef30_eff3;
 
 /// One recorded case: a variant and network size, with its hashes by GEMM kernel family.
 struct Case {
@@ -29,16 +28,14 @@ struct Case {
     avx2: Option<u64>,
 }
 
-/// Recorded before the crate's update was restructured into one skeleton for both variants
-/// (the refactor must leave every case bit-identical).
 const CASES: &[Case] = &[
     Case {
         name: "sac 256x256",
         variant: Variant::Sac,
         hidden: 256,
         intervals: (1, 1),
-        avx512: AVX512,
-        avx2: Some(AVX2),
+        avx512: SAC_AVX512,
+        avx2: None,
     },
     Case {
         name: "sac-v 256x256",
@@ -66,9 +63,10 @@ const CASES: &[Case] = &[
     },
 ];
 
-const SAC_V_AVX512: u64 = 0x29e4_9554_9349_4c83;
-const SAC_128_AVX512: u64 = 0x1c1a_5658_27d3_5757;
-const SAC_V_128_AVX512: u64 = 0x2923_aa0a_4ec1_8caf;
+const SAC_AVX512: u64 = 0x0406_bf68_3501_798a;
+const SAC_V_AVX512: u64 = 0x2461_9672_fd92_2cc1;
+const SAC_128_AVX512: u64 = 0xa927_d001_3ede_5c59;
+const SAC_V_128_AVX512: u64 = 0x03cd_f41b_90f1_6471;
 
 fn weights_hash(case: &Case, threads: usize) -> u64 {
     let mut config = SacConfig::preset_of("reacher", case.variant).unwrap();
