@@ -6,6 +6,7 @@ use sacsim_envs::WorkerPool;
 
 use crate::checkpoint::{TensorsIn, TensorsOut};
 use crate::losses::{actor_loss, alpha_loss, bellman_target, mse, soft_value};
+use crate::phases::{Phase, PhaseClock};
 use crate::policy::{LogStdBounds, PolicySample, deterministic_action, fill_normal};
 use crate::trained::TrainedNet;
 use crate::{Adam, AdamConfig, Batch, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Variant};
@@ -192,6 +193,8 @@ pub struct Agent {
     pub(crate) rng: SimRng,
     pool: Arc<WorkerPool>,
     updates: u64,
+    /// Time per phase (empty without the `phase-timing` feature).
+    clock: PhaseClock,
     // Minibatch buffers.
     eps: Vec<f32>,
     sample_next: PolicySample,
@@ -301,6 +304,7 @@ impl Agent {
             rng,
             pool,
             updates: 0,
+            clock: PhaseClock::start(),
             eps: vec![0.0; 2 * b * act_dim],
             sample_next: PolicySample::new(act_dim, b),
             sample_pi: PolicySample::new(act_dim, b),
@@ -393,6 +397,7 @@ impl Agent {
                 .is_multiple_of(self.config.target_update_interval),
         };
         let mut stats = UpdateStats::default();
+        self.clock = PhaseClock::start();
         self.sample_policy(batch, plan);
         match self.config.variant {
             Variant::Sac => self.fit_twin_q(batch, plan, &mut stats),
@@ -402,10 +407,12 @@ impl Agent {
         if plan.actor {
             self.actor_step(&batch.obs, plan.b, &mut stats);
             self.temperature_step(plan.b, &mut stats);
+            self.clock.mark(Phase::ActorStep);
         }
         stats.actor_updated = plan.actor;
         if plan.target {
             self.move_targets();
+            self.clock.mark(Phase::TargetUpdate);
         }
         self.updates += 1;
         stats.alpha = self.alpha();
@@ -423,6 +430,7 @@ impl Agent {
         fill_normal(&mut self.rng, &mut self.eps[..noise]);
         // The actor's parameters do not change before the actor step.
         self.actor_forward(&batch.obs, twin_q.then_some(&batch.next_obs[..]), b);
+        self.clock.mark(Phase::ActorForward);
         if twin_q {
             let (eps_next, eps_pi) = self.eps[..2 * b * ad].split_at(b * ad);
             self.sample_next.sample(
@@ -445,6 +453,7 @@ impl Agent {
         }
         concat_rows(&batch.obs, od, &batch.action, ad, &mut self.sa);
         concat_rows(&batch.obs, od, &self.sample_pi.action, ad, &mut self.s_pi);
+        self.clock.mark(Phase::Sample);
     }
 
     /// The actor's forward on `obs` in its two row blocks (into `pi_out`), and on `next_obs`
@@ -496,6 +505,7 @@ impl Agent {
         self.pool.run_each(&mut self.critics, &|_, c| {
             c.q_next.copy_from_slice(c.unit.forward_target(s2a2, b));
         });
+        self.clock.mark(Phase::TargetForward);
         let [c0, c1] = &self.critics;
         soft_value(
             &c0.q_next,
@@ -512,6 +522,7 @@ impl Agent {
             self.config.gamma as f32,
             &mut self.y,
         );
+        self.clock.mark(Phase::Targets);
         let (sa, s_pi, y) = (&self.sa, &self.s_pi, &self.y);
         self.pool.run_each(&mut self.critics, &|_, c| {
             c.regress(sa, y, b, 1.0);
@@ -519,12 +530,15 @@ impl Agent {
                 c.q_at_policy(s_pi, b);
             }
         });
+        self.clock.mark(Phase::CriticFit);
         if plan.actor {
             stats.actor_loss = self.actor_loss(plan);
+            self.clock.mark(Phase::ActorLoss);
             let (s_pi, d_q) = (&self.s_pi, &self.d_q);
             self.pool.run_each(&mut self.critics, &|k, c| {
                 c.policy_input_gradient(s_pi, b, &d_q[k]);
             });
+            self.clock.mark(Phase::CriticInputGradient);
         }
     }
 
@@ -551,6 +565,7 @@ impl Agent {
                 }
             });
         }
+        self.clock.mark(Phase::TargetForward);
         bellman_target(
             &batch.reward,
             &batch.terminated,
@@ -567,8 +582,10 @@ impl Agent {
             plan.alpha,
             &mut self.v_target,
         );
+        self.clock.mark(Phase::Targets);
         if plan.actor {
             stats.actor_loss = self.actor_loss(plan);
+            self.clock.mark(Phase::ActorLoss);
         }
         let value = self.value.as_mut().expect("value network");
         let [c0, c1] = &mut self.critics;
@@ -588,6 +605,8 @@ impl Agent {
                 v.unit.step();
             }
         });
+        // The critics' input gradients run inside these tasks: counted as fit.
+        self.clock.mark(Phase::CriticFit);
         let v = self.value.as_ref().expect("value network");
         stats.value_loss = v.loss;
         if !v.unit.finite {
@@ -708,6 +727,7 @@ impl Agent {
     /// [`Agent::actor_gradient`], then one Adam step; notes a non-finite actor parameter.
     fn actor_step(&mut self, obs: &[f32], b: usize, stats: &mut UpdateStats) {
         self.actor_gradient(obs, b);
+        self.clock.mark(Phase::ActorBackward);
         if !self.actor.step() && stats.non_finite.is_none() {
             stats.non_finite = Some("actor");
         }

@@ -25,6 +25,7 @@ mod error;
 mod gemm;
 pub mod losses;
 mod mlp;
+pub mod phases;
 pub mod policy;
 mod replay;
 pub mod run_folder;
