@@ -166,17 +166,18 @@ impl Mlp {
             let w = &self.params[l.weight..l.weight + l.inputs * l.outputs];
             if l.outputs <= THIN {
                 simd::thin_forward(out, input, w, bias, l.inputs);
+                if i != last {
+                    simd::relu(out);
+                }
             } else {
-                simd::fill_rows(out, bias);
+                // The product, then bias and ReLU in one pass.
                 matmul(
                     out,
                     Mat::rows(input, batch, l.inputs),
                     Mat::rows(w, l.outputs, l.inputs).t(),
-                    true,
+                    false,
                 );
-            }
-            if i != last {
-                simd::relu(out);
+                simd::bias_activation(out, bias, i != last);
             }
         }
         &ws.acts[last][..batch * self.outputs()]

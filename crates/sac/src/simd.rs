@@ -1,5 +1,7 @@
-//! Elementwise kernels of the update (Adam, ReLU and its mask, bias sums, Polyak averaging),
-//! compiled three times (AVX-512, AVX2, portable) and chosen once at run time.
+//! Elementwise kernels of the update (Adam, bias and ReLU, the ReLU's mask, bias sums, Polyak
+//! averaging, the thin heads' input gradient), compiled three times (AVX-512, AVX2, portable)
+//! and chosen once at run time; and the thin heads' dot product, written for AVX-512 in the
+//! portable loop's order.
 //!
 //! Each kernel is one plain loop; the wider copies only let the compiler use wider vectors for
 //! the same operations. IEEE addition, multiplication, division and square root round exactly
@@ -84,10 +86,19 @@ dispatch! {
 }
 
 dispatch! {
-    /// Rows of `out` (`rows x bias.len()`) set to `bias`.
-    pub(crate) fn fill_rows(out: &mut [f32], bias: &[f32]) {
+    /// Adds `bias` to every row of `out` (`rows x bias.len()`), then the ReLU if `relu`: a
+    /// layer's output after its GEMM, in one pass.
+    pub(crate) fn bias_activation(out: &mut [f32], bias: &[f32], relu: bool) {
         for row in out.chunks_exact_mut(bias.len()) {
-            row.copy_from_slice(bias);
+            if relu {
+                for (o, b) in row.iter_mut().zip(bias) {
+                    *o = (*o + b).max(0.0);
+                }
+            } else {
+                for (o, b) in row.iter_mut().zip(bias) {
+                    *o += b;
+                }
+            }
         }
     }
 }
@@ -323,9 +334,23 @@ mod tests {
                 g2.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
             );
             let bias = data(width, 6);
-            let mut out = vec![0.0; width * 5];
-            fill_rows(&mut out, &bias);
-            assert!(out.chunks_exact(width).all(|r| r == &bias[..]));
+            for relu in [false, true] {
+                let mut o1 = data(width * 5, 11);
+                let mut o2 = o1.clone();
+                bias_activation(&mut o1, &bias, relu);
+                for row in o2.chunks_exact_mut(width) {
+                    for (o, b) in row.iter_mut().zip(&bias) {
+                        *o += b;
+                        if relu {
+                            *o = o.max(0.0);
+                        }
+                    }
+                }
+                assert_eq!(
+                    o1.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    o2.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+                );
+            }
         }
     }
 
