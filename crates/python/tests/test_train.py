@@ -75,11 +75,13 @@ def test_ctrl_c_stops_with_a_checkpoint(tmp_path):
         if row["step"] == 400:
             os.kill(os.getpid(), signal.SIGINT)
 
+    # The signal goes to the process, as Ctrl-C's does, so any thread may take it and Python sees
+    # it a moment later: the run is long enough (200,000 steps) that it cannot end first.
     with pytest.raises(KeyboardInterrupt):
-        sacsim.train(env="pendulum", config={**TINY, "checkpoint_interval": 10_000}, out=tmp_path / "r", steps=5_000, callback=interrupt)
+        sacsim.train(env="pendulum", config={**TINY, "checkpoint_interval": 100_000}, out=tmp_path / "r", steps=200_000, callback=interrupt)
     cks = sorted((tmp_path / "r/checkpoints").glob("step-*"))
     assert cks, "a checkpoint was saved"
-    assert 400 <= int(cks[-1].name.split("-")[1]) < 5_000
+    assert 400 <= int(cks[-1].name.split("-")[1]) < 100_000
     run, final = sacsim.train(out=tmp_path / "r", resume=True, steps=1_000)
     assert final["step"] == 1_000
 
