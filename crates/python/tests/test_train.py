@@ -75,10 +75,16 @@ def test_ctrl_c_stops_with_a_checkpoint(tmp_path):
         if row["step"] == 400:
             os.kill(os.getpid(), signal.SIGINT)
 
-    # The signal goes to the process, as Ctrl-C's does, so any thread may take it and Python sees
-    # it a moment later: the run is long enough (200,000 steps) that it cannot end first.
-    with pytest.raises(KeyboardInterrupt):
-        sacsim.train(env="pendulum", config={**TINY, "checkpoint_interval": 100_000}, out=tmp_path / "r", steps=200_000, callback=interrupt)
+    # Python turns SIGINT into KeyboardInterrupt only if SIGINT was not ignored when it started
+    # (a background job's is): install that handler for this test. The signal goes to the
+    # process, as Ctrl-C's does, so any thread may take it and Python sees it a moment later:
+    # the run is long enough (200,000 steps) that it cannot end first.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sacsim.train(env="pendulum", config={**TINY, "checkpoint_interval": 100_000}, out=tmp_path / "r", steps=200_000, callback=interrupt)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     cks = sorted((tmp_path / "r/checkpoints").glob("step-*"))
     assert cks, "a checkpoint was saved"
     assert 400 <= int(cks[-1].name.split("-")[1]) < 100_000
