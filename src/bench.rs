@@ -468,10 +468,13 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
     };
     let file: ReacherFile = serde_json::from_str(&text)
         .with_context(|| format!("--cases {source}: not a file of Reacher cases"))?;
-    let settings = match args.substeps {
-        Some(0) => bail!("--substeps 0: expected at least 1"),
-        Some(n) => vec![n],
-        None => vec![2, 4, 6, 8, 12, 16],
+    let engine = sacsim_envs::Engine::parse(args.engine.as_deref().unwrap_or("rapier"))
+        .expect("clap checks the engine");
+    let settings = match (args.substeps, engine) {
+        (Some(0), _) => bail!("--substeps 0: expected at least 1"),
+        (Some(n), _) => vec![n],
+        (None, sacsim_envs::Engine::Rapier) => vec![2, 4, 6, 8, 12, 16],
+        (None, sacsim_envs::Engine::Chain) => vec![1, 2, 4],
     };
     for substeps in settings {
         let elbow_soft_limit = args.solref.map(|[tc, dr]| sacsim_envs::SoftLimit {
@@ -482,6 +485,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
         let options = sacsim_envs::ReacherOptions {
             substeps,
             elbow_soft_limit,
+            engine,
         };
         // (mean error mm, return error %) worst of the clear and of the limit cases.
         let mut worst = [(0.0f64, 0.0f64); 2];
@@ -489,9 +493,15 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
         if !args.json {
             let limit = match args.solref {
                 Some([tc, dr]) => format!("elbow solref {tc} {dr} (MuJoCo's default solimp)"),
+                None if engine == sacsim_envs::Engine::Chain => {
+                    "elbow limit with MuJoCo's default solref and solimp".to_string()
+                }
                 None => "elbow limit as in reacher.urdf".to_string(),
             };
-            println!("reacher, {substeps} substeps per 0.02 s step, {limit}, against {source}:");
+            let engine = engine.as_str();
+            println!(
+                "reacher on {engine}, {substeps} substeps per 0.02 s step, {limit}, against {source}:"
+            );
             println!("case  elbow max  mean error  max error  return (sacsim vs reference)");
         }
         for (i, case) in file.cases.iter().enumerate() {
@@ -506,7 +516,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
             if args.json {
                 println!(
                     "{}",
-                    json!({"substeps": substeps, "case": i, "limit": limit,
+                    json!({"engine": engine.as_str(), "substeps": substeps, "case": i, "limit": limit,
                         "reference_max_elbow": f.reference_max_elbow,
                         "mean_tip_error_m": f.mean_tip_error, "max_tip_error_m": f.max_tip_error,
                         "return": f.episode_return, "reference_return": f.reference_return})
@@ -530,7 +540,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
         if args.json {
             println!(
                 "{}",
-                json!({"substeps": substeps, "solref": args.solref, "clear_cases": count[0], "limit_cases": count[1],
+                json!({"engine": engine.as_str(), "substeps": substeps, "solref": args.solref, "clear_cases": count[0], "limit_cases": count[1],
                     "clear_worst_mean_mm": worst[0].0, "clear_worst_return_pct": worst[0].1,
                     "limit_worst_mean_mm": worst[1].0, "limit_worst_return_pct": worst[1].1,
                     "us_per_env_step": us})

@@ -210,13 +210,17 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 100)]
     pub final_episodes: usize,
     /// `envs`: Reacher solver substeps [default: 6]; `fidelity`: the one setting to measure
-    /// [default: each of 2, 4, 6, 8, 12, 16].
+    /// [default: each of 2, 4, 6, 8, 12, 16 on rapier, 1, 2, 4 on chain].
     #[arg(long)]
     pub substeps: Option<usize>,
     /// `fidelity`: replace the elbow soft limit's solref of reacher.urdf by TIMECONST,DAMPRATIO
     /// (solimp stays MuJoCo's default), to calibrate it.
     #[arg(long, value_name = "TIMECONST,DAMPRATIO", value_parser = parse_solref)]
     pub solref: Option<[f64; 2]>,
+    /// `fidelity`: the Reacher's physics engine, `rapier` or `chain` [default: rapier]; in
+    /// `envs` and `learn` use `--set env.engine=chain`.
+    #[arg(long, value_parser = ["rapier", "chain"])]
+    pub engine: Option<String>,
     /// `fidelity`: a JSON file of recorded cases [default: the 24 built-in MuJoCo cases].
     #[arg(long, value_name = "FILE")]
     pub cases: Option<std::path::PathBuf>,

@@ -48,6 +48,6 @@ pub use registry::{
     make, make_vec, register, registered_ids, registrations, spec,
 };
 pub use rng::{SimRng, derive_seed, rng_from_seed, uniform, uniform01};
-pub use sacsim_sim::SoftLimit;
+pub use sacsim_sim::{Engine, SoftLimit};
 pub use space::BoxSpace;
 pub use vec_env::{VecEnv, VecEnvSnapshot};

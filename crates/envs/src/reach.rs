@@ -660,6 +660,7 @@ impl Reach {
             } else {
                 [0.0; 3]
             },
+            ..SimParameters::default()
         };
         let movable: Vec<sacsim_sim::JointInfo> =
             spec.description.movable_joints().cloned().collect();

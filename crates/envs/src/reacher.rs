@@ -1,6 +1,6 @@
 //! The Reacher-v5 task on the rapier two-link arm loaded from its URDF.
 
-use sacsim_sim::{RobotDescription, SimParameters, Simulation, SoftLimit};
+use sacsim_sim::{Engine, RobotDescription, SimParameters, Simulation, SoftLimit};
 
 use crate::arm::{Arm, ArmControl};
 use crate::rng::{SimRng, rng_from_seed, uniform};
@@ -18,6 +18,8 @@ pub const REACHER_DEFAULT_SUBSTEPS: usize = 6;
 /// High-fidelity substeps per environment step (each 1.7 ms): at most 1.6 mm on the clear
 /// cases, 8.4 mm on the limit cases.
 pub const REACHER_HIGH_FIDELITY_SUBSTEPS: usize = 12;
+/// Default RK4 steps per environment step on the chain engine: the reference's own 2 x 0.01 s.
+pub const REACHER_CHAIN_SUBSTEPS: usize = 2;
 /// Episode length: truncated after this many steps.
 pub const REACHER_MAX_EPISODE_STEPS: usize = 50;
 /// Reset draws each joint angle from `U(-REACHER_RESET_ANGLE, REACHER_RESET_ANGLE)`.
@@ -40,8 +42,14 @@ pub const REACHER_REWARD_THRESHOLD: f64 = -3.75;
 /// Options of the [`Reacher`] environment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReacherOptions {
-    /// Solver substeps per 0.02 s environment step. Default [`REACHER_DEFAULT_SUBSTEPS`].
+    /// Substeps per 0.02 s environment step. Default [`REACHER_DEFAULT_SUBSTEPS`] (rapier's
+    /// solver substeps; on the chain engine they are RK4 steps, and the reference takes
+    /// [`REACHER_CHAIN_SUBSTEPS`]).
     pub substeps: usize,
+    /// The physics engine. Default [`Engine::Rapier`]. On [`Engine::Chain`] the elbow takes the
+    /// reference's own soft-limit parameters (MuJoCo's defaults) instead of the URDF's, which are
+    /// calibrated for rapier's integration.
+    pub engine: Engine,
     /// Replaces the elbow's soft limit of `reacher.urdf` (for calibration: `sacsim bench
     /// fidelity --solref`). Default `None`: the URDF's.
     pub elbow_soft_limit: Option<SoftLimit>,
@@ -62,6 +70,7 @@ impl Default for ReacherOptions {
         ReacherOptions {
             substeps: REACHER_DEFAULT_SUBSTEPS,
             elbow_soft_limit: None,
+            engine: Engine::Rapier,
         }
     }
 }
@@ -131,7 +140,12 @@ impl Reacher {
             std::path::Path::new("assets/urdf"),
         )
         .map_err(|e| EnvError::BadOption(e.to_string()))?;
-        if let Some(soft) = options.elbow_soft_limit {
+        let elbow = match (options.elbow_soft_limit, options.engine) {
+            (Some(soft), _) => Some(soft),
+            (None, Engine::Chain) => Some(SoftLimit::default()),
+            (None, Engine::Rapier) => None,
+        };
+        if let Some(soft) = elbow {
             if !(soft.timeconst > 0.0 && soft.dampratio > 0.0) {
                 return Err(EnvError::BadOption(format!(
                     "reacher elbow solref {} {}: expected a time constant and a damping ratio > 0",
@@ -146,6 +160,7 @@ impl Reacher {
             dt: REACHER_DT,
             substeps: options.substeps,
             gravity: [0.0, 0.0, -9.81],
+            engine: options.engine,
         };
         // Actions are the MuJoCo controls in [-1, 1]; the URDF's gear of 200 makes them torques.
         let control = ArmControl::Torque {
@@ -378,11 +393,18 @@ impl Env for Reacher {
     }
 }
 
-/// Registry entry: `reacher` (alias `Reacher-v5`); parameter `substeps` (default 6).
+/// Registry entry: `reacher` (alias `Reacher-v5`); parameters `engine` (`rapier`, the default,
+/// or `chain`) and `substeps` (default 6 on rapier, 2 on chain).
 pub(crate) fn registration() -> crate::Registration {
     crate::Registration::new("reacher", |params| {
         let mut p = crate::ParamReader::new("reacher", params);
-        let substeps = p.usize("substeps", REACHER_DEFAULT_SUBSTEPS, 1)?;
+        let engine = p.choice("engine", "rapier", &["rapier", "chain"])?;
+        let engine = Engine::parse(engine).expect("one of the choices");
+        let default_substeps = match engine {
+            Engine::Rapier => REACHER_DEFAULT_SUBSTEPS,
+            Engine::Chain => REACHER_CHAIN_SUBSTEPS,
+        };
+        let substeps = p.usize("substeps", default_substeps, 1)?;
         let bound = p.finish()?;
         let mut preset = toml::Table::new();
         for (k, v) in [
@@ -414,7 +436,10 @@ pub(crate) fn registration() -> crate::Registration {
             sac_v_reward_scale: 20.0,
             constructor: std::sync::Arc::new(move || {
                 Ok(Box::new(crate::TimeLimit::new(
-                    Reacher::new(ReacherOptions::with_substeps(substeps))?,
+                    Reacher::new(ReacherOptions {
+                        engine,
+                        ..ReacherOptions::with_substeps(substeps)
+                    })?,
                     REACHER_MAX_EPISODE_STEPS,
                 )))
             }),

@@ -163,6 +163,32 @@ impl<'a> ParamReader<'a> {
         Ok(v)
     }
 
+    /// One of the names in `allowed`.
+    pub fn choice(
+        &mut self,
+        key: &'static str,
+        default: &'static str,
+        allowed: &[&'static str],
+    ) -> Result<&'static str, EnvError> {
+        self.read.push(key);
+        let v = match self.params.get(key) {
+            None => default,
+            Some(toml::Value::String(s)) if allowed.contains(&s.as_str()) => allowed
+                .iter()
+                .copied()
+                .find(|a| a == s)
+                .expect("just checked"),
+            Some(other) => {
+                return Err(self.bad(
+                    key,
+                    format!("is {other}: expected one of \"{}\"", allowed.join("\", \"")),
+                ));
+            }
+        };
+        self.bound.insert(key.into(), toml::Value::String(v.into()));
+        Ok(v)
+    }
+
     /// Refuses any parameter not read; returns the bound values.
     pub fn finish(self) -> Result<EnvParams, EnvError> {
         if let Some(k) = self

@@ -4,7 +4,10 @@
 #![allow(clippy::approx_constant)]
 
 use sacsim_envs::golden::*;
-use sacsim_envs::{REACHER_DEFAULT_SUBSTEPS, REACHER_HIGH_FIDELITY_SUBSTEPS, ReacherOptions};
+use sacsim_envs::{
+    REACHER_CHAIN_SUBSTEPS, REACHER_DEFAULT_SUBSTEPS, REACHER_HIGH_FIDELITY_SUBSTEPS,
+    ReacherOptions,
+};
 
 fn data(name: &str) -> String {
     let path = format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -42,16 +45,15 @@ fn pendulum_matches_gymnasium_on_every_case() {
 }
 
 fn fidelity(substeps: usize) -> Vec<(usize, ReacherFidelity)> {
+    fidelity_with(ReacherOptions::with_substeps(substeps))
+}
+
+fn fidelity_with(options: ReacherOptions) -> Vec<(usize, ReacherFidelity)> {
     let file: ReacherFile = serde_json::from_str(&data("reacher_v5_mujoco.json")).unwrap();
     file.cases
         .iter()
         .enumerate()
-        .map(|(i, c)| {
-            (
-                i,
-                reacher_fidelity(c, ReacherOptions::with_substeps(substeps)).unwrap(),
-            )
-        })
+        .map(|(i, c)| (i, reacher_fidelity(c, options).unwrap()))
         .collect()
 }
 
@@ -188,4 +190,53 @@ fn reacher_high_fidelity_setting_tracks_reference() {
     let [clear, limit] = check_every_case(REACHER_HIGH_FIDELITY_SUBSTEPS, &HIGH_FIDELITY_BOUNDS);
     assert!(clear.0 <= 2.0, "{clear:?}");
     assert!(limit.0 <= 15.0 && limit.1 <= 1.0, "{limit:?}");
+}
+
+/// The chain engine integrates as the reference does (RK4, 2 x 0.01 s, MuJoCo's soft limit), so
+/// every case is held far tighter than rapier's: the 9 clear cases to 0.005 mm mean and 0.01 mm
+/// max fingertip error (reached 0.0018 and 0.0043 mm: the reference's fingertip is from its
+/// last RK4 stage, up to about 0.005 mm off the final state), the 15 limit cases to 0.25 mm mean
+/// (reached 0.175 mm; single steps of an impact on the limit differ by up to 8 mm, where the
+/// last-stage quirk meets accelerations of thousands of rad/s^2), and every return to 0.02%
+/// (reached 0.008%).
+#[test]
+fn reacher_chain_engine_matches_the_reference() {
+    let options = ReacherOptions {
+        engine: sacsim_envs::Engine::Chain,
+        ..ReacherOptions::with_substeps(REACHER_CHAIN_SUBSTEPS)
+    };
+    let results = fidelity_with(options);
+    assert_eq!(results.len(), 24, "the 24 recorded cases");
+    let mut worst = [(0.0f64, 0.0f64, 0.0f64); 2];
+    for (i, f) in &results {
+        let limit = f.reference_max_elbow >= LIMIT_ELBOW;
+        let (mean_mm, max_mm, ret_pct) = (
+            f.mean_tip_error * 1e3,
+            f.max_tip_error * 1e3,
+            f.relative_return_error() * 100.0,
+        );
+        eprintln!(
+            "case {i:2}{}: mean {mean_mm:.2e} mm, max {max_mm:.2e} mm, return {ret_pct:.2e}%",
+            if limit { " (limit)" } else { "" }
+        );
+        let w = &mut worst[limit as usize];
+        *w = (w.0.max(mean_mm), w.1.max(max_mm), w.2.max(ret_pct));
+        if limit {
+            assert!(
+                mean_mm <= 0.25,
+                "case {i}: mean fingertip error {mean_mm} mm"
+            );
+        } else {
+            assert!(
+                mean_mm <= 5e-3,
+                "case {i}: mean fingertip error {mean_mm} mm"
+            );
+            assert!(max_mm <= 1e-2, "case {i}: max fingertip error {max_mm} mm");
+        }
+        assert!(ret_pct <= 0.02, "case {i}: return error {ret_pct}%");
+    }
+    eprintln!(
+        "worst (mean mm, max mm, return %): clear {:?}, limit {:?}",
+        worst[0], worst[1]
+    );
 }

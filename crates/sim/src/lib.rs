@@ -30,6 +30,7 @@
 //! geometry is kept only as a path for rendering (with a warning).
 #![warn(missing_docs)]
 
+mod chain;
 mod description;
 mod error;
 mod simulation;
@@ -39,4 +40,4 @@ pub use description::{
     resolve_resource,
 };
 pub use error::{SimError, UrdfError};
-pub use simulation::{PositionServo, SimParameters, Simulation};
+pub use simulation::{Engine, PositionServo, SimParameters, Simulation};

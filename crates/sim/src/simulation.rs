@@ -3,22 +3,58 @@
 use std::path::Path;
 
 use crate::SoftLimit;
+use crate::chain::Chain;
 
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use crate::{JointKind, RobotDescription, SimError, Transform, UrdfError};
 
-/// Timestep, substeps and gravity of a [`Simulation`].
+/// Which engine integrates a [`Simulation`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Engine {
+    /// A rapier multibody: semi-implicit Euler substeps, rapier's hard limits and servos, and
+    /// sacsim's segmented soft limits on top (f32).
+    #[default]
+    Rapier,
+    /// sacsim's own reduced-coordinate engine for kinematic trees (f64): MuJoCo's equations of
+    /// motion, its RK4 integrator and its soft joint limits (every limit is soft; one without
+    /// `<sacsim:soft_limit>` takes MuJoCo's defaults). No position servos.
+    Chain,
+}
+
+impl Engine {
+    /// The name used in options and files: `rapier` or `chain`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Engine::Rapier => "rapier",
+            Engine::Chain => "chain",
+        }
+    }
+
+    /// Parses [`Self::as_str`]'s names.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "rapier" => Some(Engine::Rapier),
+            "chain" => Some(Engine::Chain),
+            _ => None,
+        }
+    }
+}
+
+/// Timestep, substeps, gravity and engine of a [`Simulation`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimParameters {
     /// Physics timestep in seconds. Default 0.01.
     pub dt: f64,
-    /// Solver substeps per timestep (rapier's `num_solver_iterations`); the multibody is integrated
-    /// once per substep, so the integration error halves with each doubling. Default 4.
+    /// Substeps per timestep. Rapier: solver substeps (`num_solver_iterations`); the multibody is
+    /// integrated once per substep, so the integration error halves with each doubling. Chain:
+    /// RK4 steps of `dt / substeps` each. Default 4.
     pub substeps: usize,
     /// Gravity in m/s^2, Z-up. Default `[0, 0, -9.81]`.
     pub gravity: [f64; 3],
+    /// The engine. Default [`Engine::Rapier`].
+    pub engine: Engine,
 }
 
 impl Default for SimParameters {
@@ -27,6 +63,7 @@ impl Default for SimParameters {
             dt: 0.01,
             substeps: 4,
             gravity: [0.0, 0.0, -9.81],
+            engine: Engine::Rapier,
         }
     }
 }
@@ -165,6 +202,8 @@ pub struct Simulation {
     effort_scale: Vec<Real>,
     /// Whether any joint has a soft limit (then steps run in segments).
     has_soft_limits: bool,
+    /// The chain engine, when it is the one in use (then `world` is empty).
+    chain: Option<Box<Chain>>,
 }
 
 /// At most this many segments per step (each crossing of a soft limit starts one).
@@ -207,6 +246,23 @@ impl Simulation {
         }
         if params.substeps == 0 {
             return Err(bad("substeps", 0.0, "at least 1"));
+        }
+        if params.engine == Engine::Chain {
+            let chain = Chain::new(&description, params.gravity);
+            let dof = chain.dof();
+            return Ok(Simulation {
+                description,
+                params,
+                world: PhysicsWorld::new(),
+                multibody: None,
+                slots: Vec::new(),
+                link_bodies: Vec::new(),
+                displacement: vec![0.0; dof],
+                effort_scale: vec![1.0; dof],
+                has_soft_limits: false,
+                time: 0.0,
+                chain: Some(Box::new(chain)),
+            });
         }
         let options = UrdfLoaderOptions {
             create_colliders_from_collision_shapes: false,
@@ -334,6 +390,7 @@ impl Simulation {
             effort_scale: vec![1.0; dof],
             has_soft_limits,
             time: 0.0,
+            chain: None,
         };
         let zeros = vec![0.0; dof];
         sim.step(&zeros).expect("zero controls are valid");
@@ -354,7 +411,7 @@ impl Simulation {
 
     /// Number of degrees of freedom.
     pub fn dof(&self) -> usize {
-        self.slots.len()
+        self.displacement.len()
     }
 
     /// Simulated time since construction or the last [`Self::set_time`] (s).
@@ -382,6 +439,10 @@ impl Simulation {
 
     /// Writes joint positions into `out` (length [`Self::dof`]).
     pub fn q_into(&self, out: &mut [f64]) {
+        if let Some(c) = &self.chain {
+            out.copy_from_slice(&c.q);
+            return;
+        }
         if let Some(mb) = self.multibody() {
             for (o, s) in out.iter_mut().zip(&self.slots) {
                 *o = mb
@@ -400,6 +461,10 @@ impl Simulation {
 
     /// Writes joint velocities into `out` (length [`Self::dof`]).
     pub fn qd_into(&self, out: &mut [f64]) {
+        if let Some(c) = &self.chain {
+            out.copy_from_slice(&c.qd);
+            return;
+        }
         if let Some(mb) = self.multibody() {
             let v = mb.generalized_velocity();
             for (o, s) in out.iter_mut().zip(&self.slots) {
@@ -426,6 +491,12 @@ impl Simulation {
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
         self.check("q", q)?;
         self.check("qd", qd)?;
+        if let Some(c) = &mut self.chain {
+            c.q.copy_from_slice(q);
+            c.qd.copy_from_slice(qd);
+            c.refresh();
+            return Ok(());
+        }
         let Some(h) = self.multibody else {
             return Ok(());
         };
@@ -461,7 +532,9 @@ impl Simulation {
     /// on joint i is `gear_i * controls[i]` during this step only.
     pub fn step(&mut self, controls: &[f64]) -> Result<(), SimError> {
         self.check("controls", controls)?;
-        if self.has_soft_limits {
+        if let Some(c) = &mut self.chain {
+            c.step(controls, self.params.dt, self.params.substeps);
+        } else if self.has_soft_limits {
             self.step_with_soft_limits(controls);
         } else {
             self.apply_efforts(controls);
@@ -628,6 +701,13 @@ impl Simulation {
                 got: dof + 1,
             });
         }
+        if self.chain.is_some() && servo.is_some() {
+            return Err(SimError::BadParameter {
+                field: "position servo",
+                value: dof as f64,
+                expected: "torque control: the chain engine has no position servos (use engine = \"rapier\")",
+            });
+        }
         if let Some(s) = servo
             && !(s.stiffness >= 0.0
                 && s.damping >= 0.0
@@ -709,6 +789,9 @@ impl Simulation {
 
     /// World pose of link `index` (file order).
     pub fn link_pose(&self, index: usize) -> Transform {
+        if let Some(c) = &self.chain {
+            return c.link_pose(index);
+        }
         let p = self.world.bodies[self.link_bodies[index]].position();
         Transform {
             translation: [
@@ -740,12 +823,18 @@ impl Simulation {
 
     /// World position of a point given in the frame of link `index`.
     pub fn point_in_world(&self, index: usize, local: [f64; 3]) -> [f64; 3] {
+        if let Some(c) = &self.chain {
+            return c.point_in_world(index, local);
+        }
         self.link_pose(index).transform_point(local)
     }
 
     /// Mechanical energy (J): kinetic energy of every link and every joint's armature, plus the
     /// gravitational potential energy of every link.
     pub fn mechanical_energy(&self) -> f64 {
+        if let Some(c) = &self.chain {
+            return c.clone().mechanical_energy();
+        }
         let Some(mb) = self.multibody() else {
             return 0.0;
         };

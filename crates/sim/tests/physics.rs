@@ -279,6 +279,7 @@ fn one_joint(extension: &str) -> Simulation {
         dt: 0.01,
         substeps: 8,
         gravity: [0.0, 0.0, -9.81],
+        ..SimParameters::default()
     };
     Simulation::new(description, params).expect("builds")
 }
@@ -393,6 +394,7 @@ fn an_untouched_soft_limit_changes_nothing() {
                 dt,
                 substeps,
                 gravity: [0.0, 0.0, -9.81],
+                ..SimParameters::default()
             };
             let mut sim = Simulation::new(description, params).unwrap();
             sim.set_state(&[0.0], &[0.5]).unwrap();
@@ -403,4 +405,88 @@ fn an_untouched_soft_limit_changes_nothing() {
         };
         assert_eq!(run(""), run(SOFT), "dt {dt}, {substeps} substeps");
     }
+}
+
+/// Runs `seconds` of the robot in `path` from `(q, qd)` with constant `controls` on both
+/// engines (rapier at 1 ms with 8 substeps, the chain engine at 10 ms with 4 RK4 steps) and
+/// returns the largest difference of any joint position, after checking that every joint stayed
+/// inside its limits on rapier (so the engines' different limit models never came into play).
+fn engines_difference(
+    path: PathBuf,
+    gravity: [f64; 3],
+    q: &[f64],
+    qd: &[f64],
+    controls: &[f64],
+    seconds: f64,
+) -> f64 {
+    let d = RobotDescription::from_file(&path).unwrap();
+    let limits: Vec<[f64; 2]> = d.movable_joints().map(|j| [j.lower, j.upper]).collect();
+    let run = |engine: sacsim_sim::Engine, dt: f64, substeps: usize| {
+        let params = SimParameters {
+            dt,
+            substeps,
+            gravity,
+            engine,
+        };
+        let mut sim = Simulation::new(d.clone(), params).unwrap();
+        sim.set_state(q, qd).unwrap();
+        let mut trace = Vec::new();
+        let every = (0.01 / dt).round() as usize;
+        for k in 0..(seconds / dt).round() as usize {
+            sim.step(controls).unwrap();
+            if (k + 1) % every == 0 {
+                trace.push(sim.q());
+            }
+        }
+        trace
+    };
+    let rapier = run(sacsim_sim::Engine::Rapier, 0.001, 8);
+    let chain = run(sacsim_sim::Engine::Chain, 0.01, 4);
+    assert_eq!(rapier.len(), chain.len());
+    let mut worst: f64 = 0.0;
+    for (a, b) in rapier.iter().zip(&chain) {
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                *x > limits[i][0] && *x < limits[i][1],
+                "joint {i} reached its limit: {x}"
+            );
+            worst = worst.max((x - y).abs());
+        }
+    }
+    worst
+}
+
+/// The chain engine's equations of motion against rapier's on a 3-d tree of every joint type
+/// (fixed, continuous about z, revolute about y, prismatic along x and z) with armature,
+/// damping and gear, spinning fast without gravity: the same trajectory to 2e-4 (rad or m) over
+/// 0.08 s, until the gripper, flung outward, reaches its limit.
+#[test]
+fn chain_engine_agrees_with_rapier_on_every_joint_type() {
+    let worst = engines_difference(
+        data("mixed_arm.urdf"),
+        [0.0; 3],
+        &[0.3, 0.0, 0.02, 0.01],
+        &[3.0, 0.0, 0.1, 0.0],
+        &[0.1, 0.02, 0.1, 0.0],
+        0.08,
+    );
+    eprintln!("mixed arm: worst joint difference {worst:e}");
+    assert!(worst < 2e-4, "{worst}");
+}
+
+/// The same on the 7-joint arm falling under gravity from a bent pose (joint axes along every
+/// direction, origins with rotations), to 1e-3 rad over 0.4 s. The difference is rapier's own
+/// first-order error: 3.0e-4 at 1 ms and 8 substeps, 7.3e-5 at 0.5 ms and 16 (measured).
+#[test]
+fn chain_engine_agrees_with_rapier_on_the_seven_joint_arm_under_gravity() {
+    let worst = engines_difference(
+        asset("arm7.urdf"),
+        [0.0, 0.0, -9.81],
+        &[0.3, 0.5, -0.4, -1.0, 0.6, 0.8, -0.2],
+        &[0.5, -0.3, 0.8, 0.2, -1.0, 0.4, 1.5],
+        &[0.0; 7],
+        0.4,
+    );
+    eprintln!("arm7: worst joint difference {worst:e}");
+    assert!(worst < 1e-3, "{worst}");
 }

@@ -44,6 +44,7 @@ def main(argv=None) -> None:
     p.add_argument("--vec-steps", type=int, default=1_000, help="vectorised steps per repeat")
     p.add_argument("--num-envs", type=int, default=64)
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--engines", default="rapier,chain", help="comma-separated engines of sacsim's Reacher to measure")
     p.add_argument("--json", action="store_true", help="one JSON object")
     args = p.parse_args(argv)
 
@@ -57,58 +58,77 @@ def main(argv=None) -> None:
     n, threads = args.num_envs, args.threads
     single_actions = rng.uniform(-1, 1, size=(997, 2))
     vec_actions = rng.uniform(-1, 1, size=(97, n, 2))
-    ours_single = sacsim.make("reacher")
-    ours_gym = gymnasium.make("sacsim/reacher-v0")
-    ours_vec = sacsim.make_vec("reacher", n, threads=threads)
     ref_vec = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("Reacher-v5") for _ in range(n)])
     fixed = vec_actions[0]
+    engines = args.engines.split(",")
+    ours = {
+        e: (
+            sacsim.make("reacher", engine=e),
+            gymnasium.make("sacsim/reacher-v0", engine=e),
+            sacsim.make_vec("reacher", n, threads=threads, engine=e),
+        )
+        for e in engines
+    }
 
-    rows: dict[str, list[float]] = {k: [] for k in ["sacsim_single", "sacsim_single_gym_make", "gymnasium_single", "sacsim_vec", "gymnasium_sync_vec", "python_vec_s", "rust_vec_s"]}
+    keys = ["single", "single_gym_make", "vec", "python_vec_s", "rust_vec_s"]
+    rows: dict[str, list[float]] = {"gymnasium_single": [], "gymnasium_sync_vec": []}
+    rows.update({f"{e}_{k}": [] for e in engines for k in keys})
     for _ in range(args.repeats):
-        rows["sacsim_single"].append(_single_rate(ours_single, single_actions, args.steps))
         rows["gymnasium_single"].append(_single_rate(ref_single, single_actions, args.steps // 4))
-        rows["sacsim_single_gym_make"].append(_single_rate(ours_gym, single_actions, args.steps))
-        rows["sacsim_vec"].append(_vec_rate(ours_vec, vec_actions, args.vec_steps))
         rows["gymnasium_sync_vec"].append(_vec_rate(ref_vec, vec_actions, max(args.vec_steps // 20, 20)))
-        # The overhead: the same fixed actions, the Python call against the Rust loop alone.
-        ours_vec.reset(seed=0)
-        t = time.perf_counter()
-        for _ in range(args.vec_steps):
-            ours_vec.step(fixed)
-        rows["python_vec_s"].append((time.perf_counter() - t) / args.vec_steps)
-        rows["rust_vec_s"].append(_sacsim.time_rust_vec_step(n, threads, fixed, args.vec_steps, 0, "reacher"))
+        for e, (single, gym_made, vec) in ours.items():
+            rows[f"{e}_single"].append(_single_rate(single, single_actions, args.steps))
+            rows[f"{e}_single_gym_make"].append(_single_rate(gym_made, single_actions, args.steps))
+            rows[f"{e}_vec"].append(_vec_rate(vec, vec_actions, args.vec_steps))
+            # The overhead: the same fixed actions, the Python call against the Rust loop alone.
+            vec.reset(seed=0)
+            t = time.perf_counter()
+            for _ in range(args.vec_steps):
+                vec.step(fixed)
+            rows[f"{e}_python_vec_s"].append((time.perf_counter() - t) / args.vec_steps)
+            rows[f"{e}_rust_vec_s"].append(
+                _sacsim.time_rust_vec_step(n, threads, fixed, args.vec_steps, 0, "reacher", None, json.dumps({"engine": e}))
+            )
     med = {k: statistics.median(v) for k, v in rows.items()}
-    # Overhead per repeat (same repeat, back to back), then the median.
-    overheads = [py / rs - 1.0 for py, rs in zip(rows["python_vec_s"], rows["rust_vec_s"])]
     result = {
         "machine": platform.processor() or platform.machine(),
         "repeats": args.repeats,
         "num_envs": n,
         "threads": threads,
-        "sacsim_single_steps_per_s": med["sacsim_single"],
-        "sacsim_single_gymnasium_make_steps_per_s": med["sacsim_single_gym_make"],
         "gymnasium_reacher_v5_steps_per_s": med["gymnasium_single"],
-        "single_ratio": med["sacsim_single"] / med["gymnasium_single"],
-        "single_ratio_through_gymnasium_make": med["sacsim_single_gym_make"] / med["gymnasium_single"],
-        "sacsim_vec_env_steps_per_s": med["sacsim_vec"],
         "gymnasium_sync_vec_env_steps_per_s": med["gymnasium_sync_vec"],
-        "vec_ratio": med["sacsim_vec"] / med["gymnasium_sync_vec"],
-        "python_vec_step_us": med["python_vec_s"] * 1e6,
-        "rust_vec_step_us": med["rust_vec_s"] * 1e6,
-        "python_overhead": statistics.median(overheads),
+        "engines": {},
     }
+    for e in engines:
+        # Overhead per repeat (same repeat, back to back), then the median.
+        overheads = [py / rs - 1.0 for py, rs in zip(rows[f"{e}_python_vec_s"], rows[f"{e}_rust_vec_s"])]
+        result["engines"][e] = {
+            "single_steps_per_s": med[f"{e}_single"],
+            "single_gymnasium_make_steps_per_s": med[f"{e}_single_gym_make"],
+            "single_ratio": med[f"{e}_single"] / med["gymnasium_single"],
+            "single_ratio_through_gymnasium_make": med[f"{e}_single_gym_make"] / med["gymnasium_single"],
+            "vec_env_steps_per_s": med[f"{e}_vec"],
+            "vec_ratio": med[f"{e}_vec"] / med["gymnasium_sync_vec"],
+            "python_vec_step_us": med[f"{e}_python_vec_s"] * 1e6,
+            "rust_vec_step_us": med[f"{e}_rust_vec_s"] * 1e6,
+            "python_overhead": statistics.median(overheads),
+        }
     if args.json:
         print(json.dumps(result))
         return
     print(f"Reacher from Python, median of {args.repeats} repeats (contenders alternate in each repeat)")
-    print(f"  one env, random actions:   sacsim.make {med['sacsim_single']:>10.0f} steps/s   "
-          f"gymnasium.make('sacsim/reacher-v0') {med['sacsim_single_gym_make']:>10.0f}   "
-          f"gymnasium.make('Reacher-v5') (MuJoCo) {med['gymnasium_single']:>8.0f}   "
-          f"ratio {result['single_ratio']:.1f}x ({result['single_ratio_through_gymnasium_make']:.1f}x through gymnasium.make)")
-    print(f"  {n} copies, {threads} threads:  sacsim.make_vec {med['sacsim_vec']:>10.0f} env-steps/s   "
-          f"SyncVectorEnv of {n} Reacher-v5 {med['gymnasium_sync_vec']:>8.0f}   ratio {result['vec_ratio']:.1f}x")
-    print(f"  Python call over the Rust VecEnv step ({n} copies): {result['python_vec_step_us']:.1f} us vs "
-          f"{result['rust_vec_step_us']:.1f} us: overhead {100 * result['python_overhead']:.1f}%")
+    print(f"  gymnasium.make('Reacher-v5') (MuJoCo), one env: {med['gymnasium_single']:.0f} steps/s; "
+          f"SyncVectorEnv of {n} Reacher-v5: {med['gymnasium_sync_vec']:.0f} env-steps/s")
+    for e in engines:
+        r = result["engines"][e]
+        print(f"  engine={e}:")
+        print(f"    one env, random actions:   sacsim.make {r['single_steps_per_s']:>10.0f} steps/s   "
+              f"gymnasium.make('sacsim/reacher-v0', engine='{e}') {r['single_gymnasium_make_steps_per_s']:>10.0f}   "
+              f"ratio {r['single_ratio']:.1f}x ({r['single_ratio_through_gymnasium_make']:.1f}x through gymnasium.make)")
+        print(f"    {n} copies, {threads} threads:  sacsim.make_vec {r['vec_env_steps_per_s']:>10.0f} env-steps/s   "
+              f"ratio {r['vec_ratio']:.1f}x")
+        print(f"    Python call over the Rust VecEnv step ({n} copies): {r['python_vec_step_us']:.1f} us vs "
+              f"{r['rust_vec_step_us']:.1f} us: overhead {100 * r['python_overhead']:.1f}%")
 
 
 if __name__ == "__main__":
