@@ -468,7 +468,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
     };
     let file: ReacherFile = serde_json::from_str(&text)
         .with_context(|| format!("--cases {source}: not a file of Reacher cases"))?;
-    let engine = sacsim_envs::Engine::parse(args.engine.as_deref().unwrap_or("rapier"))
+    let engine = sacsim_envs::Engine::parse(args.engine.as_deref().unwrap_or("chain"))
         .expect("clap checks the engine");
     let settings = match (args.substeps, engine) {
         (Some(0), _) => bail!("--substeps 0: expected at least 1"),

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use sacsim_envs::golden::{self, PendulumFile, ReacherFile};
-use sacsim_envs::{REACHER_DEFAULT_SUBSTEPS, ReacherOptions};
+use sacsim_envs::{Engine, REACHER_CHAIN_SUBSTEPS, REACHER_RAPIER_SUBSTEPS, ReacherOptions};
 
 use crate::cli::RolloutArgs;
 
@@ -34,19 +34,28 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
         "reacher" => {
             let file: ReacherFile = serde_json::from_str(&text)
                 .with_context(|| format!("--cases {}: not a Reacher cases file", path.display()))?;
-            let substeps = args.substeps.unwrap_or(REACHER_DEFAULT_SUBSTEPS);
+            let engine = Engine::parse(args.engine.as_deref().unwrap_or("chain"))
+                .expect("clap checks the engine");
+            let substeps = args.substeps.unwrap_or(match engine {
+                Engine::Chain => REACHER_CHAIN_SUBSTEPS,
+                Engine::Rapier => REACHER_RAPIER_SUBSTEPS,
+            });
+            let options = ReacherOptions {
+                engine,
+                ..ReacherOptions::with_substeps(substeps)
+            };
             let cases = file
                 .cases
                 .iter()
                 .enumerate()
                 .map(|(i, c)| {
-                    golden::rollout_reacher(c, ReacherOptions::with_substeps(substeps))
-                        .with_context(|| format!("case {i}"))
+                    golden::rollout_reacher(c, options).with_context(|| format!("case {i}"))
                 })
                 .collect::<Result<Vec<_>>>()?;
             serde_json::to_string_pretty(&ReacherFile {
                 source: format!(
-                    "sacsim {version} Reacher (rapier, {substeps} substeps per 0.02 s)"
+                    "sacsim {version} Reacher ({}, {substeps} substeps per 0.02 s)",
+                    engine.as_str()
                 ),
                 note: format!("replay of {}", path.display()),
                 cases,

@@ -78,8 +78,11 @@ pub struct ReachSpec {
     pub damping: Vec<f64>,
     /// Physics step (s).
     pub dt: f64,
-    /// Solver substeps per physics step.
+    /// Substeps per physics step (rapier's solver substeps, or the chain engine's RK4 steps).
     pub substeps: usize,
+    /// The physics engine (`engine = "rapier"`, the default, or `"chain"`; the chain engine
+    /// has no position servos).
+    pub engine: sacsim_sim::Engine,
     /// Physics steps per environment step.
     pub action_repeat: usize,
     /// Episode length.
@@ -118,6 +121,7 @@ const KEYS: &[&str] = &[
     "damping",
     "dt",
     "substeps",
+    "engine",
     "action_repeat",
     "max_episode_steps",
     "success_threshold",
@@ -387,6 +391,22 @@ pub fn parse_spec(
             ));
         }
     };
+    let engine = match r.string("engine")?.as_deref() {
+        None | Some("rapier") => sacsim_sim::Engine::Rapier,
+        Some("chain") => sacsim_sim::Engine::Chain,
+        Some(other) => {
+            return Err(r.bad(
+                "engine",
+                format!("is \"{other}\": expected \"rapier\" or \"chain\""),
+            ));
+        }
+    };
+    if engine == sacsim_sim::Engine::Chain && control == ControlKind::Position {
+        return Err(r.bad(
+            "engine",
+            "\"chain\" has no position servos: use control = \"torque\", or engine = \"rapier\"",
+        ));
+    }
     let n = actuated.len();
     let (stiffness, damping) = match control {
         ControlKind::Torque => {
@@ -502,6 +522,7 @@ pub fn parse_spec(
         damping,
         dt: r.positive("dt", 0.01)?,
         substeps: r.count("substeps", 2)?,
+        engine,
         action_repeat: r.count("action_repeat", 1)?,
         max_episode_steps: r.count("max_episode_steps", 50)?,
         success_threshold: r.positive("success_threshold", REACH_DEFAULT_SUCCESS_THRESHOLD)?,
@@ -660,7 +681,7 @@ impl Reach {
             } else {
                 [0.0; 3]
             },
-            ..SimParameters::default()
+            engine: spec.engine,
         };
         let movable: Vec<sacsim_sim::JointInfo> =
             spec.description.movable_joints().cloned().collect();

@@ -12,14 +12,16 @@ use crate::{
 pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf");
 /// Physics time per environment step (s): the reference's 2 frames of 0.01 s.
 pub const REACHER_DT: f64 = 0.02;
-/// Default solver substeps per environment step (each 0.02 / 6 = 3.3 ms): mean fingertip error
-/// at most 3.1 mm on the reference cases clear of the elbow limit, 9.3 mm on those that press it.
-pub const REACHER_DEFAULT_SUBSTEPS: usize = 6;
-/// High-fidelity substeps per environment step (each 1.7 ms): at most 1.6 mm on the clear
-/// cases, 8.4 mm on the limit cases.
-pub const REACHER_HIGH_FIDELITY_SUBSTEPS: usize = 12;
-/// Default RK4 steps per environment step on the chain engine: the reference's own 2 x 0.01 s.
+/// Default substeps per environment step, on the default chain engine: RK4 steps, the
+/// reference's own 2 x 0.01 s (mean fingertip error at most 0.002 mm on the recorded cases clear
+/// of the elbow limit, 0.17 mm on those that press it).
 pub const REACHER_CHAIN_SUBSTEPS: usize = 2;
+/// Default solver substeps per environment step on rapier (each 0.02 / 6 = 3.3 ms): mean
+/// fingertip error at most 3.1 mm on the clear cases, 9.3 mm on the limit cases.
+pub const REACHER_RAPIER_SUBSTEPS: usize = 6;
+/// High-fidelity solver substeps on rapier (each 1.7 ms): at most 1.6 mm on the clear cases,
+/// 8.4 mm on the limit cases.
+pub const REACHER_RAPIER_HIGH_FIDELITY_SUBSTEPS: usize = 12;
 /// Episode length: truncated after this many steps.
 pub const REACHER_MAX_EPISODE_STEPS: usize = 50;
 /// Reset draws each joint angle from `U(-REACHER_RESET_ANGLE, REACHER_RESET_ANGLE)`.
@@ -42,13 +44,14 @@ pub const REACHER_REWARD_THRESHOLD: f64 = -3.75;
 /// Options of the [`Reacher`] environment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReacherOptions {
-    /// Substeps per 0.02 s environment step. Default [`REACHER_DEFAULT_SUBSTEPS`] (rapier's
-    /// solver substeps; on the chain engine they are RK4 steps, and the reference takes
-    /// [`REACHER_CHAIN_SUBSTEPS`]).
+    /// Substeps per 0.02 s environment step: RK4 steps on the chain engine (default
+    /// [`REACHER_CHAIN_SUBSTEPS`], the reference's), solver substeps on rapier
+    /// ([`REACHER_RAPIER_SUBSTEPS`] is rapier's usual setting).
     pub substeps: usize,
-    /// The physics engine. Default [`Engine::Rapier`]. On [`Engine::Chain`] the elbow takes the
-    /// reference's own soft-limit parameters (MuJoCo's defaults) instead of the URDF's, which are
-    /// calibrated for rapier's integration.
+    /// The physics engine. Default [`Engine::Chain`], which integrates as the reference does; its
+    /// elbow takes the reference's own soft-limit parameters (MuJoCo's defaults). On
+    /// [`Engine::Rapier`] the elbow takes the URDF's, which are calibrated for rapier's
+    /// integration.
     pub engine: Engine,
     /// Replaces the elbow's soft limit of `reacher.urdf` (for calibration: `sacsim bench
     /// fidelity --solref`). Default `None`: the URDF's.
@@ -56,11 +59,20 @@ pub struct ReacherOptions {
 }
 
 impl ReacherOptions {
-    /// The default options with `substeps` solver substeps.
+    /// The default options (the chain engine) with `substeps` RK4 steps.
     pub fn with_substeps(substeps: usize) -> Self {
         ReacherOptions {
             substeps,
             ..Self::default()
+        }
+    }
+
+    /// Rapier with `substeps` solver substeps.
+    pub fn rapier(substeps: usize) -> Self {
+        ReacherOptions {
+            substeps,
+            engine: Engine::Rapier,
+            elbow_soft_limit: None,
         }
     }
 }
@@ -68,15 +80,16 @@ impl ReacherOptions {
 impl Default for ReacherOptions {
     fn default() -> Self {
         ReacherOptions {
-            substeps: REACHER_DEFAULT_SUBSTEPS,
+            substeps: REACHER_CHAIN_SUBSTEPS,
             elbow_soft_limit: None,
-            engine: Engine::Rapier,
+            engine: Engine::Chain,
         }
     }
 }
 
-/// Reach a random target with the fingertip of a two-link planar arm: the `Reacher-v5` task on a
-/// rapier multibody loaded from `assets/urdf/reacher.urdf`.
+/// Reach a random target with the fingertip of a two-link planar arm: the `Reacher-v5` task on the
+/// arm of `assets/urdf/reacher.urdf`, by default on sacsim's chain engine (MuJoCo's dynamics), or
+/// on a rapier multibody.
 ///
 /// **Description.** The arm (two 0.1 m links, hinges about z, armature 1 and damping 1 per joint,
 /// gear 200, elbow limited to +-3 rad) moves in a horizontal plane; a target point is drawn at
@@ -110,11 +123,14 @@ impl Default for ReacherOptions {
 /// reachable configurations, the control cost on the raw action, and no `is_success`.
 ///
 /// **Reference.** Gymnasium 1.4.0 `Reacher-v5` on MuJoCo. The task (observation, reward, resets,
-/// episode) is the same; the dynamics come from rapier: one 0.02 s step with `substeps` solver
-/// substeps (first-order, semi-implicit) where the reference takes two 0.01 s RK4 steps, and the
-/// elbow's soft limit is MuJoCo's constraint model integrated implicitly, with its `solref`
-/// calibrated to the recorded cases (`reacher.urdf`, ARCHITECTURE.md). The observation uses the final state (the
-/// reference's fingertip is from its last RK4 stage, a difference of up to 5e-6).
+/// episode) is the same. On the chain engine (the default) so are the dynamics: two 0.01 s RK4
+/// steps of MuJoCo's equations of motion, with the elbow's soft limit as MuJoCo solves it, so
+/// the recorded cases are matched to a few micrometres away from the limit and a fraction of a
+/// millimetre against it. On rapier the dynamics come from one 0.02 s step with `substeps`
+/// solver substeps (first-order, semi-implicit), and the elbow's soft limit is MuJoCo's
+/// constraint model integrated implicitly, with its `solref` calibrated to the recorded cases
+/// (`reacher.urdf`, ARCHITECTURE.md). The observation uses the final state (the reference's
+/// fingertip is from its last RK4 stage, a difference of up to 5e-6).
 #[derive(Debug)]
 pub struct Reacher {
     arm: Arm,
@@ -393,15 +409,15 @@ impl Env for Reacher {
     }
 }
 
-/// Registry entry: `reacher` (alias `Reacher-v5`); parameters `engine` (`rapier`, the default,
-/// or `chain`) and `substeps` (default 6 on rapier, 2 on chain).
+/// Registry entry: `reacher` (alias `Reacher-v5`); parameters `engine` (`chain`, the default, or
+/// `rapier`) and `substeps` (default 2 on chain, 6 on rapier).
 pub(crate) fn registration() -> crate::Registration {
     crate::Registration::new("reacher", |params| {
         let mut p = crate::ParamReader::new("reacher", params);
-        let engine = p.choice("engine", "rapier", &["rapier", "chain"])?;
+        let engine = p.choice("engine", "chain", &["chain", "rapier"])?;
         let engine = Engine::parse(engine).expect("one of the choices");
         let default_substeps = match engine {
-            Engine::Rapier => REACHER_DEFAULT_SUBSTEPS,
+            Engine::Rapier => REACHER_RAPIER_SUBSTEPS,
             Engine::Chain => REACHER_CHAIN_SUBSTEPS,
         };
         let substeps = p.usize("substeps", default_substeps, 1)?;
@@ -424,7 +440,7 @@ pub(crate) fn registration() -> crate::Registration {
         Ok(crate::EnvSpec {
             id: "reacher".into(),
             aliases: vec!["Reacher-v5".into()],
-            summary: "the Reacher-v5 task on a rapier two-link arm from URDF".into(),
+            summary: "the Reacher-v5 task on a two-link arm from URDF, with MuJoCo's dynamics (engine = \"rapier\" for rapier's)".into(),
             source: "built in (crates/envs/src/reacher.rs, assets/urdf/reacher.urdf)".into(),
             obs_dim: 10,
             act_dim: 2,

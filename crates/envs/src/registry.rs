@@ -352,6 +352,20 @@ impl EnvConfig {
         }
     }
 
+    /// Pins the engine of a saved run from before the chain engine became the Reacher's
+    /// default (checkpoint and run-folder formats before 3): such a run trained its Reacher on
+    /// rapier, so a Reacher config that names no engine gets `engine = "rapier"`, and the run
+    /// evaluates and resumes on the physics it was trained on. Any other config is unchanged.
+    pub fn pin_engine_of_runs_before_chain(&mut self) {
+        if self.file.is_none()
+            && lookup(&self.id).is_ok_and(|r| r.id == "reacher")
+            && !self.params.contains_key("engine")
+        {
+            self.params
+                .insert("engine".into(), toml::Value::String("rapier".into()));
+        }
+    }
+
     /// The spec with this config's parameters bound.
     pub fn spec(&self) -> Result<EnvSpec, EnvError> {
         match &self.file {

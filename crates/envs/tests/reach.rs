@@ -204,3 +204,63 @@ fn torque_control_scales_the_action_by_the_effort_limit() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `engine = "chain"` runs a torque-controlled arm on the chain engine: the same task, close to
+/// rapier's trajectory over a few steps from the same state (the engines differ by rapier's
+/// first-order error), and an arm under position control is refused, naming the key.
+#[test]
+fn a_torque_arm_runs_on_the_chain_engine_and_a_servoed_one_is_refused() {
+    let chain = Arc::new(spec_of(
+        "reach-planar3",
+        &param(&[("engine", toml::Value::String("chain".into()))]),
+    ));
+    assert_eq!(chain.engine, sacsim_sim::Engine::Chain);
+    let rapier = Arc::new(spec_of("reach-planar3", &EnvParams::new()));
+    assert_eq!(rapier.engine, sacsim_sim::Engine::Rapier);
+    let (mut a, mut b) = (Reach::new(chain).unwrap(), Reach::new(rapier).unwrap());
+    let dim = a.observation_space().dim();
+    let (mut oa, mut ob) = (vec![0.0; dim], vec![0.0; dim]);
+    a.reset_into(Some(3), &mut oa);
+    b.reset_into(Some(3), &mut ob);
+    // The same reset on both engines (rapier keeps its state in f32).
+    for (x, y) in oa.iter().zip(&ob) {
+        assert!((x - y).abs() < 1e-6, "{oa:?}\n{ob:?}");
+    }
+    let start = ob.clone();
+    let action = vec![0.3; a.action_space().dim()];
+    let mut terms = vec![0.0; a.reward_terms().len()];
+    for _ in 0..5 {
+        a.step_into(&action, &mut oa, &mut terms).unwrap();
+        b.step_into(&action, &mut ob, &mut terms).unwrap();
+    }
+    let largest = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let (worst, moved) = (largest(&oa, &ob), largest(&ob, &start));
+    assert!(
+        worst > 0.0 && worst < 0.05 * moved,
+        "observations differ by {worst}, against {moved} of motion"
+    );
+    let text = embedded_asset("assets/envs/reach-arm7.toml").unwrap();
+    let e = parse_spec(
+        text,
+        Path::new("assets/envs/reach-arm7.toml"),
+        &param(&[("engine", toml::Value::String("chain".into()))]),
+        true,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("engine") && e.contains("position"), "{e}");
+    let e = parse_spec(
+        text,
+        Path::new("assets/envs/reach-arm7.toml"),
+        &param(&[("engine", toml::Value::String("mujoco".into()))]),
+        true,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("engine") && e.contains("mujoco"), "{e}");
+}

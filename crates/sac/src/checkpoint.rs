@@ -18,9 +18,11 @@ use sacsim_envs::EnvConfig;
 use crate::trainer::EnvFactory;
 use crate::{Adam, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Trainer};
 
-/// Format 2 keeps the environment's config apart from the algorithm's (and the action bounds);
-/// format 1 (the first release) named the env inside the config and is converted on load.
-const FORMAT: u32 = 2;
+/// Format 3 is format 2's layout, written since the Reacher's default engine is the chain engine:
+/// a Reacher run of format 1 or 2 named no engine and ran on rapier, which loading pins. Format 2
+/// kept the environment's config apart from the algorithm's (and the action bounds); format 1
+/// (the first release) named the env inside the config and is converted on load.
+const FORMAT: u32 = 3;
 const MODEL: &str = "model.safetensors";
 const OPTIMIZER: &str = "optimizer.safetensors";
 const REPLAY: &str = "replay.safetensors";
@@ -579,8 +581,14 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
     let format = serde_json::from_slice::<FormatOnly>(&text)
         .map_err(corrupted)?
         .format;
-    let state: CheckpointState = match format {
+    let mut state: CheckpointState = match format {
         FORMAT => serde_json::from_slice(&text).map_err(corrupted)?,
+        // Format 2 is format 3's layout, written before the Reacher's default engine changed.
+        2 => {
+            let mut state: CheckpointState = serde_json::from_slice(&text).map_err(corrupted)?;
+            state.format = FORMAT;
+            state
+        }
         1 => {
             // Format 1 named the env inside the config (`env`, `reacher_substeps`).
             let old: CheckpointStateOf<serde_json::Map<String, serde_json::Value>> =
@@ -626,11 +634,16 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
             return Err(err(
                 state_path,
                 format!(
-                    "checkpoint format {f}: this sacsim reads formats 1 and {FORMAT} (a newer sacsim wrote it?)"
+                    "checkpoint format {f}: this sacsim reads formats 1 to {FORMAT} (a newer sacsim wrote it?)"
                 ),
             ));
         }
     };
+    if format < 3
+        && let Some(env) = &mut state.env
+    {
+        env.pin_engine_of_runs_before_chain();
+    }
     state
         .config
         .validate()

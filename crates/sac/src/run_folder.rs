@@ -42,7 +42,7 @@ pub const CONFIG: &str = "config.toml";
 /// The marker that makes a folder a sacsim run folder (and so replaceable by `--force`).
 pub const MARKER: &str = "run.json";
 /// The run-folder layout version written into the marker.
-pub const RUN_FORMAT: u32 = 2;
+pub const RUN_FORMAT: u32 = 3;
 /// One row per logging interval.
 pub const METRICS: &str = "metrics.csv";
 /// One row per evaluation.
@@ -206,8 +206,18 @@ pub fn read_config(dir: &Path) -> Result<RunConfig> {
             dir.display()
         )
     })?;
-    RunConfig::from_toml(&text, &path.display().to_string())
-        .with_context(|| format!("{}: invalid config", path.display()))
+    let mut config = RunConfig::from_toml(&text, &path.display().to_string())
+        .with_context(|| format!("{}: invalid config", path.display()))?;
+    // A folder of a format before 3 (or of the first release, without a marker) trained its
+    // Reacher on rapier.
+    let format = std::fs::read(dir.join(MARKER))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<Marker>(&b).ok())
+        .map_or(1, |m| m.format);
+    if format < 3 {
+        config.env.pin_engine_of_runs_before_chain();
+    }
+    Ok(config)
 }
 
 /// The header of [`METRICS`].

@@ -303,3 +303,66 @@ fn bad_config_values_name_the_key() {
     back.merge_toml(&c.to_toml(), "config.toml").unwrap();
     assert_eq!(back, c);
 }
+
+/// A Reacher checkpoint written before the chain engine became the Reacher's default (format 2,
+/// naming no engine) trained on rapier: it loads with `engine = "rapier"`, and its run folder's
+/// config (marker format 2) says the same; a current one keeps the default.
+#[test]
+fn reacher_runs_from_before_the_chain_engine_keep_rapier() {
+    let dir = tempdir("old-reacher");
+    let mut sac = SacConfig::preset_of("reacher", Variant::Sac).unwrap();
+    sac.hidden = vec![8, 8];
+    sac.batch_size = 8;
+    sac.learning_starts = 20;
+    sac.total_steps = 40;
+    sac.eval_interval = 0;
+    let run = RunConfig {
+        env: sacsim_envs::EnvConfig::id("reacher"),
+        sac,
+    };
+    let mut t = Trainer::new(run.clone(), 1).unwrap();
+    t.run(u64::MAX, &mut ()).unwrap();
+    let ck = t.save_checkpoint(&dir).unwrap();
+    let engine = |t: &Trainer| {
+        t.env_config()
+            .unwrap()
+            .params
+            .get("engine")
+            .map(|v| v.as_str().unwrap().to_string())
+    };
+    let now = Trainer::load_checkpoint(&ck, 1, None).unwrap();
+    assert_eq!(engine(&now), None, "a current checkpoint keeps the default");
+    let state = ck.join("state.json");
+    let text = std::fs::read_to_string(&state).unwrap();
+    assert!(text.contains("\"format\": 3,"), "{}", &text[..200]);
+    std::fs::write(&state, text.replace("\"format\": 3,", "\"format\": 2,")).unwrap();
+    let old = Trainer::load_checkpoint(&ck, 1, None).unwrap();
+    assert_eq!(engine(&old).as_deref(), Some("rapier"));
+    assert!(old.env_config().unwrap().spec().is_ok());
+
+    // The run folder's config: pinned under a format-2 marker (or none), kept under format 3.
+    run_folder::write_atomic(&dir.join(run_folder::CONFIG), run.to_toml().as_bytes()).unwrap();
+    let pinned = |dir: &std::path::Path| {
+        run_folder::read_config(dir)
+            .unwrap()
+            .env
+            .params
+            .get("engine")
+            .map(|v| v.as_str().unwrap().to_string())
+    };
+    assert_eq!(
+        pinned(&dir).as_deref(),
+        Some("rapier"),
+        "no marker: the first release"
+    );
+    run_folder::write_marker(&dir).unwrap();
+    assert_eq!(pinned(&dir), None);
+    let marker = dir.join(run_folder::MARKER);
+    let text = std::fs::read_to_string(&marker).unwrap();
+    std::fs::write(&marker, text.replace("\"format\": 3", "\"format\": 2")).unwrap();
+    assert_eq!(pinned(&dir).as_deref(), Some("rapier"));
+    // A pendulum run is never touched.
+    let mut env = sacsim_envs::EnvConfig::id("pendulum");
+    env.pin_engine_of_runs_before_chain();
+    assert!(env.params.is_empty());
+}

@@ -1,8 +1,10 @@
-//! Articulated robots from URDF on rapier multibodies.
+//! Articulated robots from URDF on rapier multibodies or on sacsim's own chain engine.
 //!
 //! `sacsim-sim` loads a URDF file into a [`RobotDescription`] (validated: one tree, finite
-//! numbers, known joint types, every physical parameter read from the file) and simulates it as a
-//! single rapier multibody in reduced coordinates with a fixed base ([`Simulation`]). It knows
+//! numbers, known joint types, every physical parameter read from the file) and simulates it in
+//! reduced coordinates with a fixed base ([`Simulation`]), on one of two engines
+//! ([`Engine`]): a single rapier multibody, or the chain engine, which computes MuJoCo's
+//! equations of motion, RK4 integrator and soft limits in f64 (no position servos). It knows
 //! nothing of reinforcement learning.
 //!
 //! Units and frames are decided here once: SI units (m, kg, s, N, N m), radians, Z-up as URDF is
@@ -12,7 +14,8 @@
 //! Physical parameters come from the URDF only:
 //! - damping: the standard `<dynamics damping>` (0 when absent; rapier's own default of 0.1 per
 //!   DoF is overridden);
-//! - limits: the standard `<limit lower upper>`, hard (rapier's multibody limit); the extension
+//! - limits: the standard `<limit lower upper>`, hard on rapier (its multibody limit), soft with
+//!   MuJoCo's default parameters on the chain engine; the extension
 //!   element `<sacsim:soft_limit solref=".." solimp=".."/>` inside the `<joint>` makes it a
 //!   MuJoCo-style soft limit with MuJoCo's own parameters ([`SoftLimit`]);
 //! - gear: a `<transmission>`'s `<mechanicalReduction>` (1 when absent): joint effort =
