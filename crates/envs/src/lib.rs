@@ -3,7 +3,8 @@
 //! - [`Env`]: Gymnasium's interface — seeded `reset`, `step` returning observation, reward,
 //!   `terminated` and `truncated` (never a `done`), named reward terms, box spaces.
 //! - [`Pendulum`]: exactly Gymnasium's `Pendulum-v1`.
-//! - [`Reacher`]: the `Reacher-v5` task on a rapier two-link arm loaded from URDF.
+//! - [`Reacher`]: the `Reacher-v5` task on a two-link arm loaded from URDF, on the chain engine
+//!   (MuJoCo's dynamics) by default or on rapier.
 //! - [`Reach`]: reach a goal with any URDF arm, defined by an env spec file ([`parse_spec`]).
 //! - The registry ([`register`], [`make`], [`spec`], [`EnvConfig`]): every environment by id,
 //!   with spaces, episode length, thresholds, hyperparameter preset and constructor.

@@ -245,22 +245,15 @@ fn a_torque_arm_runs_on_the_chain_engine_and_a_servoed_one_is_refused() {
         "observations differ by {worst}, against {moved} of motion"
     );
     let text = embedded_asset("assets/envs/reach-arm7.toml").unwrap();
-    let e = parse_spec(
-        text,
-        Path::new("assets/envs/reach-arm7.toml"),
-        &param(&[("engine", toml::Value::String("chain".into()))]),
-        true,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("engine") && e.contains("position"), "{e}");
-    let e = parse_spec(
-        text,
-        Path::new("assets/envs/reach-arm7.toml"),
-        &param(&[("engine", toml::Value::String("mujoco".into()))]),
-        true,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("engine") && e.contains("mujoco"), "{e}");
+    for (engine, says) in [("chain", "position servos"), ("mujoco", "\"mujoco\"")] {
+        let e = parse_spec(
+            text,
+            Path::new("assets/envs/reach-arm7.toml"),
+            &param(&[("engine", toml::Value::String(engine.into()))]),
+            true,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("engine") && e.contains(says), "{e}");
+    }
 }

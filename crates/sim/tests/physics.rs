@@ -1,4 +1,5 @@
-//! Physics invariants of the rapier multibody as sacsim builds it from URDF.
+//! Physics invariants of the rapier multibody as sacsim builds it from URDF, and the chain engine
+//! against it.
 
 use std::path::PathBuf;
 
