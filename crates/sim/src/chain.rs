@@ -253,8 +253,13 @@ pub(crate) struct Chain {
 
 impl Chain {
     /// Builds the tree of a validated description (`joints` give limits, damping, armature,
-    /// gear and soft limits; the URDF's `<inertial>` elements give the masses).
-    pub(crate) fn new(description: &RobotDescription, gravity: [f64; 3]) -> Self {
+    /// gear and soft limits; the URDF's `<inertial>` elements give the masses). Refuses, naming
+    /// the joint, a tree whose mass matrix at `q = 0` is singular: a joint that moves no mass
+    /// and has no armature has no acceleration.
+    pub(crate) fn new(
+        description: &RobotDescription,
+        gravity: [f64; 3],
+    ) -> Result<Self, (String, String)> {
         let urdf = &description.urdf;
         let nl = description.links.len();
         let root = description
@@ -398,6 +403,19 @@ impl Chain {
         chain.kinematics_into(&zeros, &mut w.kin);
         chain.mass_matrix(&mut w);
         cholesky(&mut w.chol, &w.mass, n);
+        let largest = (0..n).map(|i| w.mass[i * n + i]).fold(0.0, f64::max);
+        // A pivot that is NaN (a negative square) or next to nothing: singular.
+        let singular = |p: f64| p.is_nan() || p <= 1e-9 * largest.sqrt();
+        if let Some(j) = (0..n).find(|&j| singular(w.chol[j * n + j])) {
+            let name = description
+                .movable_joints()
+                .nth(j)
+                .map_or_else(String::new, |m| m.name.clone());
+            return Err((
+                format!("joint name=\"{name}\""),
+                "moves no mass and has no armature, so the chain engine cannot accelerate it (give the links below it an <inertial>, or the joint a <sacsim:armature>)".into(),
+            ));
+        }
         for j in 0..n {
             w.unit.iter_mut().for_each(|u| *u = 0.0);
             w.unit[j] = 1.0;
@@ -406,7 +424,7 @@ impl Chain {
         }
         chain.work = w;
         chain.refresh();
-        chain
+        Ok(chain)
     }
 
     /// Number of degrees of freedom.
@@ -770,7 +788,7 @@ mod tests {
             "/../../assets/urdf/reacher.urdf"
         );
         let d = RobotDescription::from_file(path).unwrap();
-        Chain::new(&d, [0.0, 0.0, -9.81])
+        Chain::new(&d, [0.0, 0.0, -9.81]).unwrap()
     }
 
     #[test]
@@ -823,7 +841,7 @@ mod tests {
         for j in &mut d.joints {
             j.damping = 0.0;
         }
-        let mut c = Chain::new(&d, [0.0, 0.0, -9.81]);
+        let mut c = Chain::new(&d, [0.0, 0.0, -9.81]).unwrap();
         c.q[0] = 1.0;
         c.refresh();
         let e0 = c.mechanical_energy();
@@ -842,7 +860,7 @@ mod tests {
     fn several_violated_limits_meet_the_optimality_conditions() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/mixed_arm.urdf");
         let d = RobotDescription::from_file(path).unwrap();
-        let c = Chain::new(&d, [0.0, 0.0, -9.81]);
+        let c = Chain::new(&d, [0.0, 0.0, -9.81]).unwrap();
         // Shoulder past its upper limit, the slider past its upper, the gripper below its lower.
         let q = [0.2, 1.55, 0.104, -0.0003];
         let qd = [1.0, 0.5, 0.2, -0.01];

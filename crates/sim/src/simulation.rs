@@ -248,7 +248,14 @@ impl Simulation {
             return Err(bad("substeps", 0.0, "at least 1"));
         }
         if params.engine == Engine::Chain {
-            let chain = Chain::new(&description, params.gravity);
+            let chain =
+                Chain::new(&description, params.gravity).map_err(|(element, message)| {
+                    UrdfError::Invalid {
+                        path: description.path.clone(),
+                        element,
+                        message,
+                    }
+                })?;
             let dof = chain.dof();
             return Ok(Simulation {
                 description,

@@ -491,3 +491,36 @@ fn chain_engine_agrees_with_rapier_on_the_seven_joint_arm_under_gravity() {
     eprintln!("arm7: worst joint difference {worst:e}");
     assert!(worst < 1e-3, "{worst}");
 }
+
+/// On the chain engine a joint that moves no mass and has no armature cannot be accelerated:
+/// the build is refused, naming the file and the joint (rapier takes it, as before).
+#[test]
+fn chain_engine_refuses_a_joint_that_moves_no_mass() {
+    let urdf = r#"<?xml version="1.0"?>
+<robot name="bare">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <link name="flag"/>
+  <joint name="shoulder" type="continuous">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="wave" type="continuous">
+    <parent link="arm"/><child link="flag"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>
+  </joint>
+</robot>"#;
+    let d =
+        RobotDescription::from_str_with_base(urdf, "bare.urdf", std::path::Path::new(".")).unwrap();
+    let params = SimParameters {
+        engine: sacsim_sim::Engine::Chain,
+        ..SimParameters::default()
+    };
+    let e = Simulation::new(d.clone(), params).unwrap_err().to_string();
+    assert!(
+        e.contains("bare.urdf") && e.contains("wave") && e.contains("armature"),
+        "{e}"
+    );
+    assert!(!e.contains("shoulder"), "{e}");
+    assert!(Simulation::new(d, SimParameters::default()).is_ok());
+}

@@ -373,7 +373,8 @@ fn mutate(base: &str, rng: &mut Lcg) -> String {
     lines.join("\n")
 }
 
-/// 300 mutated robot files: loading never panics, and every refusal names the file and the line.
+/// 300 mutated robot files: loading never panics, and every refusal names the file and the line;
+/// what loads builds and steps on both engines without panicking.
 #[test]
 fn mutated_robot_files_never_panic_and_every_refusal_says_where() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/urdf");
@@ -388,12 +389,17 @@ fn mutated_robot_files_never_panic_and_every_refusal_says_where() {
         let outcome = std::panic::catch_unwind(|| {
             let r = load(&text);
             if let Ok(d) = &r {
-                // What loads also builds and steps.
-                if let Ok(mut sim) =
-                    sacsim_sim::Simulation::new(d.clone(), sacsim_sim::SimParameters::default())
-                {
-                    let zeros = vec![0.0; sim.dof()];
-                    sim.step(&zeros).unwrap();
+                // What loads also builds and steps, on both engines.
+                for engine in [sacsim_sim::Engine::Rapier, sacsim_sim::Engine::Chain] {
+                    let params = sacsim_sim::SimParameters {
+                        engine,
+                        ..sacsim_sim::SimParameters::default()
+                    };
+                    if let Ok(mut sim) = sacsim_sim::Simulation::new(d.clone(), params) {
+                        let zeros = vec![0.0; sim.dof()];
+                        sim.step(&zeros).unwrap();
+                        let _ = sim.link_pose(0);
+                    }
                 }
             }
             r.map(|_| ()).map_err(|e| (e.to_string(), e.line()))
