@@ -455,9 +455,9 @@ impl Chain {
     }
 
     /// Kinetic energy (links and armature) plus gravitational potential energy, J.
-    pub(crate) fn mechanical_energy(&mut self) -> f64 {
+    pub(crate) fn mechanical_energy(&self) -> f64 {
         let n = self.dof();
-        let mut w = std::mem::take(&mut self.work);
+        let mut w = self.work.clone();
         w.kin.clone_from(&self.kin);
         self.mass_matrix(&mut w);
         let mut kinetic = 0.0;
@@ -472,7 +472,6 @@ impl Chain {
             .zip(&self.kin.com)
             .map(|(b, c)| -b.mass * dot(self.gravity, *c))
             .sum();
-        self.work = w;
         kinetic + potential
     }
 

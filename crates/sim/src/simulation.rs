@@ -840,7 +840,7 @@ impl Simulation {
     /// gravitational potential energy of every link.
     pub fn mechanical_energy(&self) -> f64 {
         if let Some(c) = &self.chain {
-            return c.clone().mechanical_energy();
+            return c.mechanical_energy();
         }
         let Some(mb) = self.multibody() else {
             return 0.0;
