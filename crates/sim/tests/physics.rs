@@ -524,3 +524,49 @@ fn chain_engine_refuses_a_joint_that_moves_no_mass() {
     assert!(!e.contains("shoulder"), "{e}");
     assert!(Simulation::new(d, SimParameters::default()).is_ok());
 }
+
+/// Both engines place every link the same way at the same state: translations and rotations
+/// (quaternions up to sign) of every link of the 7-joint arm and of the tree of every joint type,
+/// to rapier's f32 precision.
+#[test]
+fn both_engines_give_the_same_link_poses() {
+    for (path, q) in [
+        (
+            asset("arm7.urdf"),
+            vec![0.3, -0.5, 1.1, -1.2, 0.6, 0.8, -2.0],
+        ),
+        (data("mixed_arm.urdf"), vec![2.5, -0.9, 0.07, 0.015]),
+    ] {
+        let d = RobotDescription::from_file(&path).unwrap();
+        let pose = |engine| {
+            let params = SimParameters {
+                engine,
+                ..SimParameters::default()
+            };
+            let mut sim = Simulation::new(d.clone(), params).unwrap();
+            sim.set_state(&q, &vec![0.0; q.len()]).unwrap();
+            (0..d.links.len())
+                .map(|i| sim.link_pose(i))
+                .collect::<Vec<_>>()
+        };
+        let (r, c) = (
+            pose(sacsim_sim::Engine::Rapier),
+            pose(sacsim_sim::Engine::Chain),
+        );
+        for (i, (a, b)) in r.iter().zip(&c).enumerate() {
+            for k in 0..3 {
+                assert!(
+                    (a.translation[k] - b.translation[k]).abs() < 1e-5,
+                    "{}: link {i}: {a:?} vs {b:?}",
+                    path.display()
+                );
+            }
+            let dot: f64 = (0..4).map(|k| a.rotation[k] * b.rotation[k]).sum();
+            assert!(
+                dot.abs() > 1.0 - 1e-6,
+                "{}: link {i}: {a:?} vs {b:?}",
+                path.display()
+            );
+        }
+    }
+}
