@@ -418,6 +418,7 @@ impl Simulation {
 
     /// Number of degrees of freedom.
     pub fn dof(&self) -> usize {
+        // One displacement per DoF on both engines (the rapier path's scratch, sized for any).
         self.displacement.len()
     }
 
