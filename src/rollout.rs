@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use sacsim_envs::golden::{self, PendulumFile, ReacherFile};
-use sacsim_envs::{Engine, REACHER_CHAIN_SUBSTEPS, REACHER_RAPIER_SUBSTEPS, ReacherOptions};
+use sacsim_envs::{Engine, ReacherOptions};
 
 use crate::cli::RolloutArgs;
 
@@ -36,14 +36,9 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
                 .with_context(|| format!("--cases {}: not a Reacher cases file", path.display()))?;
             let engine = Engine::parse(args.engine.as_deref().unwrap_or("chain"))
                 .expect("clap checks the engine");
-            let substeps = args.substeps.unwrap_or(match engine {
-                Engine::Chain => REACHER_CHAIN_SUBSTEPS,
-                Engine::Rapier => REACHER_RAPIER_SUBSTEPS,
-            });
-            let options = ReacherOptions {
-                engine,
-                ..ReacherOptions::with_substeps(substeps)
-            };
+            let mut options = ReacherOptions::on(engine);
+            options.substeps = args.substeps.unwrap_or(options.substeps);
+            let substeps = options.substeps;
             let cases = file
                 .cases
                 .iter()

@@ -392,14 +392,13 @@ pub fn parse_spec(
         }
     };
     let engine = match r.string("engine")?.as_deref() {
-        None | Some("rapier") => sacsim_sim::Engine::Rapier,
-        Some("chain") => sacsim_sim::Engine::Chain,
-        Some(other) => {
-            return Err(r.bad(
+        None => sacsim_sim::Engine::Rapier,
+        Some(name) => sacsim_sim::Engine::parse(name).ok_or_else(|| {
+            r.bad(
                 "engine",
-                format!("is \"{other}\": expected \"rapier\" or \"chain\""),
-            ));
-        }
+                format!("is \"{name}\": expected \"rapier\" or \"chain\""),
+            )
+        })?,
     };
     if engine == sacsim_sim::Engine::Chain && control == ControlKind::Position {
         return Err(r.bad(

@@ -71,7 +71,19 @@ impl ReacherOptions {
     pub fn rapier(substeps: usize) -> Self {
         ReacherOptions {
             substeps,
-            engine: Engine::Rapier,
+            ..Self::on(Engine::Rapier)
+        }
+    }
+
+    /// `engine` at its usual substeps ([`REACHER_CHAIN_SUBSTEPS`] or
+    /// [`REACHER_RAPIER_SUBSTEPS`]).
+    pub fn on(engine: Engine) -> Self {
+        ReacherOptions {
+            substeps: match engine {
+                Engine::Chain => REACHER_CHAIN_SUBSTEPS,
+                Engine::Rapier => REACHER_RAPIER_SUBSTEPS,
+            },
+            engine,
             elbow_soft_limit: None,
         }
     }
@@ -79,11 +91,7 @@ impl ReacherOptions {
 
 impl Default for ReacherOptions {
     fn default() -> Self {
-        ReacherOptions {
-            substeps: REACHER_CHAIN_SUBSTEPS,
-            elbow_soft_limit: None,
-            engine: Engine::Chain,
-        }
+        Self::on(Engine::Chain)
     }
 }
 
@@ -416,11 +424,8 @@ pub(crate) fn registration() -> crate::Registration {
         let mut p = crate::ParamReader::new("reacher", params);
         let engine = p.choice("engine", "chain", &["chain", "rapier"])?;
         let engine = Engine::parse(engine).expect("one of the choices");
-        let default_substeps = match engine {
-            Engine::Rapier => REACHER_RAPIER_SUBSTEPS,
-            Engine::Chain => REACHER_CHAIN_SUBSTEPS,
-        };
-        let substeps = p.usize("substeps", default_substeps, 1)?;
+        let options = ReacherOptions::on(engine);
+        let substeps = p.usize("substeps", options.substeps, 1)?;
         let bound = p.finish()?;
         let mut preset = toml::Table::new();
         for (k, v) in [
@@ -453,8 +458,8 @@ pub(crate) fn registration() -> crate::Registration {
             constructor: std::sync::Arc::new(move || {
                 Ok(Box::new(crate::TimeLimit::new(
                     Reacher::new(ReacherOptions {
-                        engine,
-                        ..ReacherOptions::with_substeps(substeps)
+                        substeps,
+                        ..options
                     })?,
                     REACHER_MAX_EPISODE_STEPS,
                 )))
