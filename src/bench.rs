@@ -64,7 +64,7 @@ fn single_env_rate(e: &mut dyn sacsim_envs::Env, repeats: usize) -> f64 {
     let acts = actions(997, space.dim(), &space.low, &space.high);
     let (od, nt) = (e.observation_space().dim(), e.reward_terms().len());
     let (mut obs, mut terms) = (vec![0.0; od], vec![0.0; nt]);
-    e.reset_into(Some(0), &mut obs);
+    e.reset_into(Some(0), &mut obs).expect("the env resets");
     let mut k = 0usize;
     rate(repeats, 1.0, 0.3, |iters| {
         for _ in 0..iters {
@@ -72,7 +72,7 @@ fn single_env_rate(e: &mut dyn sacsim_envs::Env, repeats: usize) -> f64 {
             k += 1;
             let info = e.step_into(a, &mut obs, &mut terms).expect("valid action");
             if info.truncated || info.terminated {
-                e.reset_into(None, &mut obs);
+                e.reset_into(None, &mut obs).expect("the env resets");
             }
         }
     })
@@ -147,7 +147,7 @@ fn bench_envs(args: &BenchArgs) -> Result<()> {
         for n in [1usize, 16, 64, 256] {
             for threads in [1usize, 2] {
                 let mut venv = spec.make_vec(n, threads)?;
-                venv.reset(0);
+                venv.reset(0)?;
                 let acts = actions(n, space.dim(), &space.low, &space.high);
                 let sps = rate(args.repeats, n as f64, 0.3, |iters| {
                     for _ in 0..iters {

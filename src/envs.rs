@@ -35,11 +35,25 @@ fn row_of(spec: &sacsim_envs::EnvSpec) -> Row {
     }
 }
 
+/// The spec with its `[sac]` preset checked for both variants (a bad key or value there would
+/// otherwise show only at train time).
+fn checked(spec: Result<sacsim_envs::EnvSpec, sacsim_envs::EnvError>) -> Result<Row, String> {
+    let spec = spec.map_err(|e| e.to_string())?;
+    for variant in [sacsim_sac::Variant::Sac, sacsim_sac::Variant::SacV] {
+        let preset =
+            sacsim_sac::SacConfig::preset_for(&spec, variant).map_err(|e| e.to_string())?;
+        preset
+            .validate()
+            .map_err(|e| format!("{} [sac] ({} preset): {e}", spec.source, variant.name()))?;
+    }
+    Ok(row_of(&spec))
+}
+
 pub fn run(args: EnvsArgs) -> Result<i32> {
     let mut rows = Vec::new();
     for reg in sacsim_envs::registrations() {
-        rows.push(match reg.default_spec() {
-            Ok(spec) => row_of(&spec),
+        rows.push(match checked(reg.default_spec()) {
+            Ok(row) => row,
             Err(e) => Row {
                 id: reg.id.clone(),
                 obs_dim: None,
@@ -48,7 +62,7 @@ pub fn run(args: EnvsArgs) -> Result<i32> {
                 threshold: "-".into(),
                 source: "registry".into(),
                 summary: String::new(),
-                error: Some(e.to_string()),
+                error: Some(e),
             },
         });
     }
@@ -72,8 +86,8 @@ pub fn run(args: EnvsArgs) -> Result<i32> {
             continue;
         }
         rows.push(
-            match sacsim_envs::load_spec_file(&path, &Default::default()) {
-                Ok(spec) => row_of(&spec),
+            match checked(sacsim_envs::load_spec_file(&path, &Default::default())) {
+                Ok(row) => row,
                 Err(e) => Row {
                     id: path
                         .file_stem()
@@ -84,7 +98,7 @@ pub fn run(args: EnvsArgs) -> Result<i32> {
                     threshold: "-".into(),
                     source: path.display().to_string(),
                     summary: String::new(),
-                    error: Some(e.to_string()),
+                    error: Some(e),
                 },
             },
         );

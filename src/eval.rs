@@ -30,6 +30,7 @@ pub fn load_policy(run: &Path, checkpoint: Option<u64>) -> Result<(Policy, sacsi
     let spec = env
         .spec()
         .with_context(|| format!("{}: cannot build the run's environment", run.display()))?;
+    policy.check_fits(&spec)?;
     Ok((policy, spec))
 }
 

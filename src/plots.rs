@@ -289,12 +289,8 @@ where
             )?;
         }
         "actions" => {
-            let h = ActionHistograms::load(&run.join(ACTIONS)).ok_or_else(|| {
-                anyhow!(
-                    "plot: {} is missing or unreadable",
-                    run.join(ACTIONS).display()
-                )
-            })?;
+            let h = ActionHistograms::load(&run.join(ACTIONS))?
+                .ok_or_else(|| anyhow!("plot: {} is missing", run.join(ACTIONS).display()))?;
             let dims = h.low.len();
             let panels = root.split_evenly((1, dims.max(1)));
             for (d, panel) in panels.iter().enumerate() {

@@ -160,14 +160,14 @@ fn record(
     seed: u64,
 ) -> Result<()> {
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    let mut obs = env.reset(Some(sacsim_envs::derive_seed(seed, 0)));
+    let mut obs = env.reset(Some(sacsim_envs::derive_seed(seed, 0)))?;
     if let Some(sim) = env.scene().and_then(|s| s.robot) {
         log_robot_geometry(rec, sim)?;
     }
     let mut step = 0i64;
     for ep in 0..episodes {
         if ep > 0 {
-            obs = env.reset(Some(sacsim_envs::derive_seed(seed, ep as u64)));
+            obs = env.reset(Some(sacsim_envs::derive_seed(seed, ep as u64)))?;
         }
         let mut trails: Vec<(String, Vec<[f32; 3]>)> = Vec::new();
         loop {
@@ -258,16 +258,8 @@ pub fn run(args: ReplayArgs) -> Result<i32> {
     let (mut policy, spec) = load_policy(&args.run_dir, args.checkpoint)?;
     let ck = policy.checkpoint_path().to_path_buf();
     let mut env = spec.make()?;
-    let action_names: Vec<String> = match env.scene().and_then(|s| s.robot) {
-        Some(sim) if sim.dof() == env.action_space().dim() => sim
-            .description()
-            .movable_joints()
-            .map(|j| j.name.clone())
-            .collect(),
-        _ => (0..env.action_space().dim())
-            .map(|i| i.to_string())
-            .collect(),
-    };
+    // The env names its action dimensions (an arm: its actuated joints in action order).
+    let action_names = env.action_names();
     let builder = rerun::RecordingStreamBuilder::new("sacsim");
     let out = args
         .out

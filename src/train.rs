@@ -85,10 +85,27 @@ pub fn resolve_config(args: &TrainArgs) -> Result<RunConfig> {
             let reg = sacsim_envs::lookup(id).with_context(|| format!("--env {id}"))?;
             EnvConfig::id(reg.id)
         }
-        (None, None) => file_config
-            .as_ref()
-            .and_then(|f| f.2.clone())
-            .unwrap_or_else(|| EnvConfig::id("pendulum")),
+        (None, None) => match file_config.as_ref().and_then(|f| f.2.clone()) {
+            // An env spec file named by the config is relative to the config file, and is kept
+            // absolute (with the id inside it) so eval and --resume work from any folder.
+            Some(EnvConfig {
+                file: Some(file), ..
+            }) => {
+                let config_path = args.config.as_deref().unwrap_or(Path::new("."));
+                let base = config_path.parent().unwrap_or(Path::new("."));
+                let joined = if file.is_absolute() {
+                    file.clone()
+                } else {
+                    base.join(&file)
+                };
+                env_file_config(
+                    &joined,
+                    &format!("--config {}: [env] file", config_path.display()),
+                )?
+            }
+            Some(env) => env,
+            None => EnvConfig::id("pendulum"),
+        },
     };
     if let Some((_, source, Some(file_env), _)) = &file_config
         && (args.env.is_some() || args.env_file.is_some())
@@ -106,7 +123,7 @@ pub fn resolve_config(args: &TrainArgs) -> Result<RunConfig> {
         );
     }
     if let Some((_, _, Some(file_env), _)) = &file_config
-        && file_env.id == env.id
+        && (file_env.id == env.id || (args.env.is_none() && args.env_file.is_none()))
     {
         env.params.extend(file_env.params.clone());
     }
@@ -238,8 +255,12 @@ fn save(trainer: &Trainer, dir: &Path, cb: &TrainCallback) -> Result<PathBuf> {
 }
 
 pub fn run(args: TrainArgs) -> Result<i32> {
-    if args.threads == 0 {
-        bail!("--threads 0: expected at least 1");
+    if !(1..=sacsim_envs::MAX_THREADS).contains(&args.threads) {
+        bail!(
+            "--threads {}: expected from 1 to {}",
+            args.threads,
+            sacsim_envs::MAX_THREADS
+        );
     }
     let (mut trainer, dir, resumed_at) = if let Some(dir) = &args.resume {
         let on_disk = run_dir::read_config(dir)?;
@@ -296,9 +317,11 @@ pub fn run(args: TrainArgs) -> Result<i32> {
         return Ok(0);
     }
     let (low, high) = trainer.action_bounds();
-    let mut actions = resumed_at
-        .and_then(|_| ActionHistograms::load(&dir.join(ACTIONS)))
-        .unwrap_or_else(|| ActionHistograms::new(low, high, config.total_steps));
+    let saved = match resumed_at {
+        Some(_) => ActionHistograms::load(&dir.join(ACTIONS))?.filter(|h| h.low.len() == low.len()),
+        None => None,
+    };
+    let mut actions = saved.unwrap_or_else(|| ActionHistograms::new(low, high, config.total_steps));
     let late_from = config.total_steps - config.total_steps / 10;
     if actions.late_from != late_from {
         // The budget changed on resume: the "late" window moves to the new last tenth.

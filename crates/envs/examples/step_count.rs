@@ -17,7 +17,7 @@ fn main() {
     let dim = env.action_space().dim();
     let mut obs = vec![0.0; env.observation_space().dim()];
     let mut terms = vec![0.0; env.reward_terms().len()];
-    env.reset_into(Some(0), &mut obs);
+    env.reset_into(Some(0), &mut obs).expect("reset");
     let mut action = vec![0.0; dim];
     let mut total = 0.0;
     for t in 0..steps {
@@ -29,7 +29,7 @@ fn main() {
             .expect("valid action");
         total += info.reward;
         if info.truncated {
-            env.reset_into(None, &mut obs);
+            env.reset_into(None, &mut obs).expect("reset");
         }
     }
     println!("{kind}: {steps} steps, return sum {total:.3}");

@@ -196,6 +196,16 @@ impl Arm {
         &self.sim
     }
 
+    /// Names of the actuated joints, in action order.
+    pub fn actuated_names(&self) -> Vec<String> {
+        let movable: Vec<&sacsim_sim::JointInfo> =
+            self.sim.description().movable_joints().collect();
+        self.actuated
+            .iter()
+            .map(|&i| movable[i].name.clone())
+            .collect()
+    }
+
     /// Number of actuated joints (the action's dimension).
     pub fn num_actuated(&self) -> usize {
         self.actuated.len()
@@ -244,8 +254,9 @@ impl Arm {
     }
 
     /// Applies `action` (one value per actuated joint, clipped to `[-1, 1]`) for `repeat`
-    /// physics steps.
-    pub fn act(&mut self, action: &[f64], repeat: usize) {
+    /// physics steps. An error is the physics refusing an input (it names what and where).
+    pub fn act(&mut self, action: &[f64], repeat: usize) -> Result<(), EnvError> {
+        let refused = |e: sacsim_sim::SimError| EnvError::BadState(e.to_string());
         match &self.control {
             ArmControl::Torque { scale } => {
                 for ((&i, &a), &s) in self.actuated.iter().zip(action).zip(scale) {
@@ -253,9 +264,7 @@ impl Arm {
                     self.input[i] = if s == 1.0 { c } else { s * c };
                 }
                 for _ in 0..repeat {
-                    self.sim
-                        .step(&self.input)
-                        .expect("controls are finite and of the arm's size");
+                    self.sim.step(&self.input).map_err(refused)?;
                 }
             }
             ArmControl::Position { .. } => {
@@ -265,13 +274,14 @@ impl Arm {
                 }
                 self.sim
                     .set_position_targets(&self.input)
-                    .expect("targets are finite and of the arm's size");
+                    .map_err(refused)?;
                 for _ in 0..repeat {
                     // No effort besides the servos'.
-                    self.sim.step(&self.zeros).expect("zero controls are valid");
+                    self.sim.step(&self.zeros).map_err(refused)?;
                 }
             }
         }
         self.read_state();
+        Ok(())
     }
 }

@@ -59,8 +59,12 @@ pub fn check_env(make: &dyn Fn() -> Box<dyn Env>, max_steps: usize) -> Result<()
         return fail("action space is unbounded".into());
     }
     // Seeded resets reproduce; different seeds differ; an unseeded reset continues the stream.
-    let o1 = a.reset(Some(42));
-    let o2 = b.reset(Some(42));
+    let o1 = a
+        .reset(Some(42))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
+    let o2 = b
+        .reset(Some(42))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
     if bits(&o1) != bits(&o2) {
         return fail(format!("reset(42) gave {o1:?} then {o2:?}"));
     }
@@ -69,13 +73,21 @@ pub fn check_env(make: &dyn Fn() -> Box<dyn Env>, max_steps: usize) -> Result<()
             "reset observation {o1:?} is outside the observation space"
         ));
     }
-    let o3 = b.reset(Some(43));
+    let o3 = b
+        .reset(Some(43))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
     if bits(&o1) == bits(&o3) {
         return fail("reset(42) and reset(43) gave the same observation".into());
     }
-    let n1 = a.reset(None);
-    let _ = b.reset(Some(42));
-    let n2 = b.reset(None);
+    let n1 = a
+        .reset(None)
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
+    let _ = b
+        .reset(Some(42))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
+    let n2 = b
+        .reset(None)
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
     if bits(&n1) != bits(&n2) {
         return fail("reset(None) after reset(42) does not continue the same stream".into());
     }
@@ -83,8 +95,10 @@ pub fn check_env(make: &dyn Fn() -> Box<dyn Env>, max_steps: usize) -> Result<()
         return fail("reset(None) repeated the seeded episode".into());
     }
     // Steps reproduce to the bit, stay in the space, and the time limit truncates.
-    a.reset(Some(7));
-    b.reset(Some(7));
+    a.reset(Some(7))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
+    b.reset(Some(7))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
     for t in 0..max_steps {
         let action = probe_action(&acts.low, &acts.high, t);
         let ta = a
@@ -124,8 +138,10 @@ pub fn check_env(make: &dyn Fn() -> Box<dyn Env>, max_steps: usize) -> Result<()
         }
     }
     // A rejected action leaves the env unchanged: the next good step matches the twin's.
-    a.reset(Some(9));
-    b.reset(Some(9));
+    a.reset(Some(9))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
+    b.reset(Some(9))
+        .map_err(|e| CheckError(format!("reset: {e}")))?;
     let good = probe_action(&acts.low, &acts.high, 3);
     let mut too_long = good.clone();
     too_long.push(0.0);

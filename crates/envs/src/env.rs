@@ -125,7 +125,7 @@ pub struct Transition {
 ///
 /// The required methods write into caller-owned buffers so that vectorised stepping allocates
 /// nothing; [`Env::reset`] and [`Env::step`] are the owned-value conveniences.
-pub trait Env: Send {
+pub trait Env: Send + Sync {
     /// Bounds of the observation.
     fn observation_space(&self) -> &BoxSpace;
     /// Bounds of the action.
@@ -133,8 +133,9 @@ pub trait Env: Send {
     /// Names of the reward terms that `step` reports (their sum is the reward).
     fn reward_terms(&self) -> &'static [&'static str];
     /// Starts an episode. `Some(seed)` reseeds the environment's generator; `None` continues its
-    /// stream. Writes the first observation.
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]);
+    /// stream. Writes the first observation. An error (a start state the physics refuses)
+    /// names the env's file and key where it has them.
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError>;
     /// Applies `action` for one step, writing the observation and reward terms. A rejected
     /// action leaves the environment unchanged.
     fn step_into(
@@ -154,11 +155,19 @@ pub trait Env: Send {
         None
     }
 
+    /// A name for each action dimension, in action order (an arm: its actuated joints; by
+    /// default the indices).
+    fn action_names(&self) -> Vec<String> {
+        (0..self.action_space().dim())
+            .map(|i| i.to_string())
+            .collect()
+    }
+
     /// Starts an episode and returns its first observation.
-    fn reset(&mut self, seed: Option<u64>) -> Vec<f64> {
+    fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>, EnvError> {
         let mut obs = vec![0.0; self.observation_space().dim()];
-        self.reset_into(seed, &mut obs);
-        obs
+        self.reset_into(seed, &mut obs)?;
+        Ok(obs)
     }
 
     /// Steps and returns the owned outcome.
@@ -180,7 +189,7 @@ impl<E: Env + ?Sized> Env for Box<E> {
     fn reward_terms(&self) -> &'static [&'static str] {
         (**self).reward_terms()
     }
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
         (**self).reset_into(seed, obs)
     }
     fn step_into(
@@ -199,6 +208,9 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn scene(&self) -> Option<Scene<'_>> {
         (**self).scene()
+    }
+    fn action_names(&self) -> Vec<String> {
+        (**self).action_names()
     }
 }
 
@@ -265,9 +277,9 @@ impl<E: Env> Env for TimeLimit<E> {
     fn reward_terms(&self) -> &'static [&'static str] {
         self.env.reward_terms()
     }
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
         self.elapsed = 0;
-        self.env.reset_into(seed, obs);
+        self.env.reset_into(seed, obs)
     }
     fn step_into(
         &mut self,
@@ -295,5 +307,8 @@ impl<E: Env> Env for TimeLimit<E> {
     }
     fn scene(&self) -> Option<Scene<'_>> {
         self.env.scene()
+    }
+    fn action_names(&self) -> Vec<String> {
+        self.env.action_names()
     }
 }

@@ -38,7 +38,7 @@ pub use env::{
     validate_action,
 };
 pub use pendulum::*;
-pub use pool::WorkerPool;
+pub use pool::{MAX_THREADS, WorkerPool};
 pub use reach::{
     ControlKind, REACH_DEFAULT_SUCCESS_THRESHOLD, Reach, ReachSpec, embedded_asset,
     embedded_env_files, load_spec_file, parse_spec,

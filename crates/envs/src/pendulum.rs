@@ -132,13 +132,14 @@ impl Env for Pendulum {
         &["reward_cost"]
     }
 
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
         if let Some(s) = seed {
             self.rng = rng_from_seed(s);
         }
         self.theta = uniform(&mut self.rng, -PENDULUM_RESET_ANGLE, PENDULUM_RESET_ANGLE);
         self.theta_dot = uniform(&mut self.rng, -PENDULUM_RESET_SPEED, PENDULUM_RESET_SPEED);
         self.observe(obs);
+        Ok(())
     }
 
     #[inline]

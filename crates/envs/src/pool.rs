@@ -30,6 +30,10 @@ struct Shared {
     panic: Mutex<Option<Panic>>,
 }
 
+/// The most threads a pool runs (the command line's `--threads` and Python's `threads` are
+/// refused above it): more than any machine sacsim runs on has cores, and each is an OS thread.
+pub const MAX_THREADS: usize = 256;
+
 /// A fixed set of worker threads that run `f(0..tasks)` and return when all are done.
 ///
 /// Workers spin briefly between jobs (a vectorised step of cheap envs takes microseconds, far
@@ -72,8 +76,11 @@ fn work(shared: &Shared, job: Job) {
 }
 
 impl WorkerPool {
-    /// A pool of `threads` threads in all, the caller's included (so `threads - 1` are spawned).
+    /// A pool of `threads` threads in all, the caller's included (so `threads - 1` are spawned),
+    /// at most [`MAX_THREADS`] (a larger count is capped; the trainer and the command line
+    /// refuse it by name first).
     pub fn new(threads: usize) -> Self {
+        let threads = threads.min(MAX_THREADS);
         let threads = threads.max(1);
         let shared = Arc::new(Shared {
             job: Mutex::new(None),

@@ -20,6 +20,18 @@ use crate::{
 pub const REACH_DEFAULT_SUCCESS_THRESHOLD: f64 = 0.05;
 /// Goal draws tried per reset before the goal is clamped into the box.
 const GOAL_TRIES: usize = 10_000;
+/// The largest magnitude of any number of a spec file (the physics integrates in f32).
+const MAX_MAGNITUDE: f64 = sacsim_sim::MAX_MAGNITUDE;
+/// The range of `dt` (s): below it rapier's f32 time step loses the step, above it no arm is
+/// integrated stably.
+pub const REACH_DT_RANGE: (f64, f64) = (1e-5, 1.0);
+/// The most `substeps` and `action_repeat` a spec may ask for (each is a loop per env step).
+pub const REACH_MAX_REPEAT: usize = 1_000;
+/// The longest episode a spec may declare (evaluation runs whole episodes).
+pub const REACH_MAX_EPISODE_STEPS: usize = 1_000_000;
+/// The largest `home` coordinate, `start_noise`, `ee_offset` or goal-box coordinate (rad or m):
+/// anything larger is not a configuration of an arm.
+pub const REACH_MAX_COORDINATE: f64 = 1e3;
 
 /// The spec files and URDFs of `assets/`, compiled in: `(path relative to the project, text)`.
 mod embedded {
@@ -163,28 +175,50 @@ impl Reader<'_> {
     }
 
     fn number(&self, key: &str) -> Result<Option<f64>, EnvError> {
-        match self.table.get(key) {
-            None => Ok(None),
-            Some(toml::Value::Float(f)) if f.is_finite() => Ok(Some(*f)),
-            Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
-            Some(v) => Err(self.bad(key, format!("is {v}: expected a finite number"))),
+        let v = match self.table.get(key) {
+            None => return Ok(None),
+            Some(toml::Value::Float(f)) if f.is_finite() => *f,
+            Some(toml::Value::Integer(i)) => *i as f64,
+            Some(v) => return Err(self.bad(key, format!("is {v}: expected a finite number"))),
+        };
+        if v.abs() > MAX_MAGNITUDE {
+            return Err(self.bad(
+                key,
+                format!("is {v:e}: expected a magnitude of at most {MAX_MAGNITUDE:e}"),
+            ));
         }
+        Ok(Some(v))
     }
 
-    fn positive(&self, key: &str, default: f64) -> Result<f64, EnvError> {
+    /// A number in `[lo, hi]` (`lo` excluded when `open_low`), `default` when absent.
+    fn ranged(
+        &self,
+        key: &str,
+        default: f64,
+        (lo, hi): (f64, f64),
+        open_low: bool,
+    ) -> Result<f64, EnvError> {
         let v = self.number(key)?.unwrap_or(default);
-        if v > 0.0 {
+        let above = if open_low { v > lo } else { v >= lo };
+        if above && v <= hi {
             Ok(v)
         } else {
-            Err(self.bad(key, format!("is {v}: expected a number > 0")))
+            let low = if open_low { ">" } else { ">=" };
+            Err(self.bad(
+                key,
+                format!("is {v:e}: expected a number {low} {lo:e} and <= {hi:e}"),
+            ))
         }
     }
 
-    fn count(&self, key: &str, default: usize) -> Result<usize, EnvError> {
+    fn count(&self, key: &str, default: usize, max: usize) -> Result<usize, EnvError> {
         match self.table.get(key) {
             None => Ok(default),
-            Some(toml::Value::Integer(i)) if *i >= 1 => Ok(*i as usize),
-            Some(v) => Err(self.bad(key, format!("is {v}: expected a whole number >= 1"))),
+            Some(toml::Value::Integer(i)) if *i >= 1 && *i as u64 <= max as u64 => Ok(*i as usize),
+            Some(v) => Err(self.bad(
+                key,
+                format!("is {v}: expected a whole number from 1 to {max}"),
+            )),
         }
     }
 
@@ -202,9 +236,16 @@ impl Reader<'_> {
             Some(toml::Value::Array(a)) => a
                 .iter()
                 .map(|v| match v {
-                    toml::Value::Float(f) if f.is_finite() => Ok(*f),
-                    toml::Value::Integer(i) => Ok(*i as f64),
-                    other => Err(self.bad(key, format!("holds {other}: expected numbers"))),
+                    toml::Value::Float(f) if f.is_finite() && f.abs() <= MAX_MAGNITUDE => Ok(*f),
+                    toml::Value::Integer(i) if (*i as f64).abs() <= MAX_MAGNITUDE => {
+                        Ok(*i as f64)
+                    }
+                    other => Err(self.bad(
+                        key,
+                        format!(
+                            "holds {other}: expected finite numbers of magnitude at most {MAX_MAGNITUDE:e}"
+                        ),
+                    )),
                 })
                 .collect::<Result<Vec<_>, _>>()
                 .map(Some),
@@ -221,6 +262,18 @@ impl Reader<'_> {
                 format!("has {} numbers: expected 3 (x, y, z)", v.len()),
             )),
         }
+    }
+
+    /// Three coordinates (m), each of magnitude at most [`REACH_MAX_COORDINATE`].
+    fn coordinates3(&self, key: &str) -> Result<Option<[f64; 3]>, EnvError> {
+        let v = self.vec3(key)?;
+        if let Some(c) = v.iter().flatten().find(|c| c.abs() > REACH_MAX_COORDINATE) {
+            return Err(self.bad(
+                key,
+                format!("holds {c:e}: expected coordinates of magnitude at most {REACH_MAX_COORDINATE:e} m"),
+            ));
+        }
+        Ok(v)
     }
 
     /// A number for every actuated joint, or one number for all.
@@ -243,14 +296,26 @@ impl Reader<'_> {
     }
 }
 
+/// The 1-based line of byte `offset` in `text` (an offset at column 0 is on the line it starts).
+fn line_of(text: &str, offset: usize) -> usize {
+    let end = text.floor_char_boundary(offset.min(text.len()));
+    text[..end].matches('\n').count() + 1
+}
+
 /// Joins `relative` onto `dir` and removes `.` and `..` (without touching the file system).
 fn normalize(dir: &Path, relative: &Path) -> PathBuf {
     let mut out = PathBuf::new();
     for c in dir.join(relative).components() {
         match c {
             Component::ParentDir => {
-                if !out.pop() {
-                    out.push("..");
+                // Pop a name, never a `..` already kept (a relative path climbing out of its
+                // start keeps every `..`) nor the root.
+                match out.components().next_back() {
+                    Some(Component::Normal(_)) => {
+                        out.pop();
+                    }
+                    Some(Component::RootDir | Component::Prefix(_)) => {}
+                    _ => out.push(".."),
                 }
             }
             Component::CurDir => {}
@@ -301,9 +366,7 @@ pub fn parse_spec(
 ) -> Result<ReachSpec, EnvError> {
     let source_name = source.display().to_string();
     let mut table: toml::Table = toml::from_str(text).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
+        let line = e.span().map(|s| line_of(text, s.start));
         EnvError::BadSpec {
             source_name: source_name.clone(),
             key: line.map_or("toml".into(), |l| format!("line {l}")),
@@ -464,6 +527,15 @@ pub fn parse_spec(
                 ));
             }
             for (v, j) in h.iter().zip(&movable) {
+                if v.abs() > REACH_MAX_COORDINATE {
+                    return Err(r.bad(
+                        "home",
+                        format!(
+                            "joint '{}' at {v:e}: expected a magnitude of at most {REACH_MAX_COORDINATE:e}",
+                            j.name
+                        ),
+                    ));
+                }
                 if *v < j.lower || *v > j.upper {
                     return Err(r.bad(
                         "home",
@@ -477,7 +549,10 @@ pub fn parse_spec(
             h
         }
     };
-    let goal_box = match (r.vec3("goal_box_min")?, r.vec3("goal_box_max")?) {
+    let goal_box = match (
+        r.coordinates3("goal_box_min")?,
+        r.coordinates3("goal_box_max")?,
+    ) {
         (None, None) => None,
         (Some(lo), Some(hi)) => {
             if (0..3).any(|k| lo[k] >= hi[k]) {
@@ -500,38 +575,37 @@ pub fn parse_spec(
             ));
         }
     };
-    let start_noise = r.number("start_noise")?.unwrap_or(0.1);
-    if start_noise < 0.0 {
-        return Err(r.bad("start_noise", format!("is {start_noise}: expected >= 0")));
-    }
-    let ctrl_weight = r.number("ctrl_weight")?.unwrap_or(0.0);
-    if ctrl_weight < 0.0 {
-        return Err(r.bad("ctrl_weight", format!("is {ctrl_weight}: expected >= 0")));
-    }
+    let start_noise = r.ranged("start_noise", 0.1, (0.0, REACH_MAX_COORDINATE), false)?;
+    let ctrl_weight = r.ranged("ctrl_weight", 0.0, (0.0, 1e6), false)?;
     let spec = ReachSpec {
         summary: r
             .string("summary")?
             .unwrap_or_else(|| format!("reach a goal with {end_effector} of {}", description.name)),
         id,
         source: source_name.clone(),
-        ee_offset: r.vec3("ee_offset")?.unwrap_or([0.0; 3]),
+        ee_offset: r.coordinates3("ee_offset")?.unwrap_or([0.0; 3]),
         gravity: r.boolean("gravity", true)?,
         control,
         stiffness,
         damping,
-        dt: r.positive("dt", 0.01)?,
-        substeps: r.count("substeps", 2)?,
+        dt: r.ranged("dt", 0.01, REACH_DT_RANGE, false)?,
+        substeps: r.count("substeps", 2, REACH_MAX_REPEAT)?,
         engine,
-        action_repeat: r.count("action_repeat", 1)?,
-        max_episode_steps: r.count("max_episode_steps", 50)?,
-        success_threshold: r.positive("success_threshold", REACH_DEFAULT_SUCCESS_THRESHOLD)?,
+        action_repeat: r.count("action_repeat", 1, REACH_MAX_REPEAT)?,
+        max_episode_steps: r.count("max_episode_steps", 50, REACH_MAX_EPISODE_STEPS)?,
+        success_threshold: r.ranged(
+            "success_threshold",
+            REACH_DEFAULT_SUCCESS_THRESHOLD,
+            (0.0, REACH_MAX_COORDINATE),
+            true,
+        )?,
         reward_threshold: r.number("reward_threshold")?,
         ctrl_weight,
         goal_box,
         home,
         start_noise,
         preset,
-        sac_v_reward_scale: r.positive("sac_v_reward_scale", 20.0)?,
+        sac_v_reward_scale: r.ranged("sac_v_reward_scale", 20.0, (0.0, 1e6), true)?,
         joints,
         end_effector,
         description,
@@ -541,10 +615,14 @@ pub fn parse_spec(
     if let Some((lo, hi)) = spec.goal_box {
         let mut rng = rng_from_seed(0);
         let inside = (0..2_000)
-            .filter(|_| {
-                let p = probe.sample_reachable(&mut rng);
-                (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k])
+            .map(|_| {
+                probe
+                    .sample_reachable(&mut rng)
+                    .map(|p| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]))
             })
+            .collect::<Result<Vec<bool>, EnvError>>()?
+            .into_iter()
+            .filter(|inside| *inside)
             .count();
         if inside == 0 {
             return Err(r.bad(
@@ -769,7 +847,7 @@ impl Reach {
 
     /// The end effector at uniformly random joint positions (moves the arm; callers set the
     /// state afterwards).
-    fn sample_reachable(&mut self, rng: &mut SimRng) -> [f64; 3] {
+    fn sample_reachable(&mut self, rng: &mut SimRng) -> Result<[f64; 3], EnvError> {
         for (q, lim) in self.scratch.iter_mut().zip(&self.limits) {
             let (lo, hi) = if lim[0].is_finite() && lim[1].is_finite() {
                 (lim[0], lim[1])
@@ -778,10 +856,8 @@ impl Reach {
             };
             *q = uniform(rng, lo, hi);
         }
-        self.arm
-            .set_state(&self.scratch, &self.zeros)
-            .expect("sampled joint positions are finite");
-        self.arm.end_effector()
+        self.arm.set_state(&self.scratch, &self.zeros)?;
+        Ok(self.arm.end_effector())
     }
 
     /// Writes the observation, `e` being the current end-effector position.
@@ -823,17 +899,17 @@ impl Env for Reach {
         &["reward_dist", "reward_ctrl"]
     }
 
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
         if let Some(s) = seed {
             self.rng = rng_from_seed(s);
         }
         let mut rng = std::mem::replace(&mut self.rng, rng_from_seed(0));
-        let mut goal = self.sample_reachable(&mut rng);
+        let mut goal = self.sample_reachable(&mut rng)?;
         if let Some((lo, hi)) = self.spec.goal_box {
             let inside = |p: &[f64; 3]| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]);
             let mut tries = 1;
             while !inside(&goal) && tries < GOAL_TRIES {
-                goal = self.sample_reachable(&mut rng);
+                goal = self.sample_reachable(&mut rng)?;
                 tries += 1;
             }
             for k in 0..3 {
@@ -847,10 +923,9 @@ impl Env for Reach {
             *q = (self.spec.home[k] + uniform(&mut rng, -noise, noise)).clamp(lim[0], lim[1]);
         }
         self.rng = rng;
-        self.arm
-            .set_state(&self.scratch, &self.zeros)
-            .expect("start state is finite and of the arm's size");
+        self.arm.set_state(&self.scratch, &self.zeros)?;
         self.observe(self.arm.end_effector(), obs);
+        Ok(())
     }
 
     fn step_into(
@@ -860,7 +935,7 @@ impl Env for Reach {
         terms: &mut [f64],
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.action_space, action)?;
-        self.arm.act(action, self.spec.action_repeat);
+        self.arm.act(action, self.spec.action_repeat)?;
         // One forward-kinematics read serves the reward and the observation.
         let ee = self.arm.end_effector();
         let dist = self.distance_to(ee);
@@ -909,6 +984,10 @@ impl Env for Reach {
         self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
         self.rng = snapshot.rng.clone();
         Ok(())
+    }
+
+    fn action_names(&self) -> Vec<String> {
+        self.arm.actuated_names()
     }
 
     fn scene(&self) -> Option<Scene<'_>> {

@@ -300,7 +300,7 @@ impl Env for Reacher {
         &["reward_dist", "reward_ctrl"]
     }
 
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
         if let Some(s) = seed {
             self.rng = rng_from_seed(s);
         }
@@ -322,12 +322,11 @@ impl Env for Reacher {
             uniform(r, -REACHER_RESET_SPEED, REACHER_RESET_SPEED),
             uniform(r, -REACHER_RESET_SPEED, REACHER_RESET_SPEED),
         ];
-        self.arm
-            .set_state(&q, &qd)
-            .expect("reset state is finite and of the arm's size");
+        self.arm.set_state(&q, &qd)?;
         self.target = goal;
         self.read_state();
         self.observe(obs);
+        Ok(())
     }
 
     fn step_into(
@@ -337,7 +336,7 @@ impl Env for Reacher {
         terms: &mut [f64],
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.action_space, action)?;
-        self.arm.act(action, 1);
+        self.arm.act(action, 1)?;
         self.read_state();
         let d = self.distance_vector();
         let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -380,6 +379,10 @@ impl Env for Reacher {
         self.set_state(&s[..4], &s[4..6])?;
         self.rng = snapshot.rng.clone();
         Ok(())
+    }
+
+    fn action_names(&self) -> Vec<String> {
+        self.arm.actuated_names()
     }
 
     fn scene(&self) -> Option<Scene<'_>> {
@@ -425,7 +428,7 @@ pub(crate) fn registration() -> crate::Registration {
         let engine = p.choice("engine", "chain", &["chain", "rapier"])?;
         let engine = Engine::parse(engine).expect("one of the choices");
         let options = ReacherOptions::on(engine);
-        let substeps = p.usize("substeps", options.substeps, 1)?;
+        let substeps = p.usize("substeps", options.substeps, (1, crate::reach::REACH_MAX_REPEAT))?;
         let bound = p.finish()?;
         let mut preset = toml::Table::new();
         for (k, v) in [

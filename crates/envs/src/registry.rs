@@ -130,19 +130,24 @@ impl<'a> ParamReader<'a> {
         }
     }
 
-    /// A whole number `>= min`.
+    /// A whole number in `min..=max`.
     pub fn usize(
         &mut self,
         key: &'static str,
         default: usize,
-        min: usize,
+        (min, max): (usize, usize),
     ) -> Result<usize, EnvError> {
         self.read.push(key);
         let v = match self.params.get(key) {
             None => default,
-            Some(toml::Value::Integer(i)) if *i >= min as i64 => *i as usize,
+            Some(toml::Value::Integer(i)) if *i >= min as i64 && *i as u64 <= max as u64 => {
+                *i as usize
+            }
             Some(other) => {
-                return Err(self.bad(key, format!("is {other}: expected a whole number >= {min}")));
+                return Err(self.bad(
+                    key,
+                    format!("is {other}: expected a whole number from {min} to {max}"),
+                ));
             }
         };
         self.bound
@@ -155,9 +160,23 @@ impl<'a> ParamReader<'a> {
         self.read.push(key);
         let v = match self.params.get(key) {
             None => default,
-            Some(toml::Value::Float(f)) if f.is_finite() => *f,
-            Some(toml::Value::Integer(i)) => *i as f64,
-            Some(other) => return Err(self.bad(key, format!("is {other}: expected a number"))),
+            Some(toml::Value::Float(f))
+                if f.is_finite() && f.abs() <= sacsim_sim::MAX_MAGNITUDE =>
+            {
+                *f
+            }
+            Some(toml::Value::Integer(i)) if (*i as f64).abs() <= sacsim_sim::MAX_MAGNITUDE => {
+                *i as f64
+            }
+            Some(other) => {
+                return Err(self.bad(
+                    key,
+                    format!(
+                        "is {other}: expected a finite number of magnitude at most {:e}",
+                        sacsim_sim::MAX_MAGNITUDE
+                    ),
+                ));
+            }
         };
         self.bound.insert(key.into(), toml::Value::Float(v));
         Ok(v)

@@ -31,6 +31,7 @@ struct Lanes {
     returns: *mut f64,
     lengths: *mut usize,
     ended: *mut Option<(f64, usize)>,
+    errors: *mut Option<EnvError>,
 }
 
 // SAFETY: every task touches only the lanes of its own disjoint range of copies.
@@ -67,6 +68,8 @@ pub struct VecEnv {
     returns: Vec<f64>,
     lengths: Vec<usize>,
     ended: Vec<Option<(f64, usize)>>,
+    /// Per copy: the error its last step or auto-reset returned (the physics refusing a state).
+    errors: Vec<Option<EnvError>>,
     /// Running estimate of one copy's step on one thread (ns), from timing the steps: a batch
     /// worth less than [`PARALLEL_MIN_NS`] runs on the calling thread, since handing it to the
     /// pool would cost more than it saves. Which thread steps a copy never changes its result.
@@ -88,6 +91,13 @@ impl std::fmt::Debug for VecEnv {
 impl VecEnv {
     /// Batches `envs` (all with the same spaces) and steps them on `threads` threads.
     pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self, EnvError> {
+        if threads > crate::MAX_THREADS {
+            return Err(EnvError::BadSpec {
+                source_name: "the vectorised env".into(),
+                key: "threads".into(),
+                message: format!("is {threads}: expected at most {}", crate::MAX_THREADS),
+            });
+        }
         let pool = WorkerPool::new(threads.clamp(1, envs.len().max(1)));
         Self::with_pool(envs, std::sync::Arc::new(pool))
     }
@@ -124,6 +134,7 @@ impl VecEnv {
             returns: vec![0.0; n],
             lengths: vec![0; n],
             ended: vec![None; n],
+            errors: (0..n).map(|_| None).collect(),
             ns_per_copy: 0.0,
             steps: 0,
             envs,
@@ -159,13 +170,13 @@ impl VecEnv {
     }
 
     /// Resets every copy, copy `i` with seed `derive_seed(seed, i)`.
-    pub fn reset(&mut self, seed: u64) -> &[f64] {
+    pub fn reset(&mut self, seed: u64) -> Result<&[f64], EnvError> {
         self.reset_with(Some(seed))
     }
 
     /// Resets every copy: with `Some(seed)` as [`VecEnv::reset`], with `None` each copy
     /// continuing its own generator's stream (Gymnasium's `reset(seed=None)`).
-    pub fn reset_with(&mut self, seed: Option<u64>) -> &[f64] {
+    pub fn reset_with(&mut self, seed: Option<u64>) -> Result<&[f64], EnvError> {
         let d = self.obs_dim;
         for (i, (env, obs)) in self
             .envs
@@ -173,7 +184,7 @@ impl VecEnv {
             .zip(self.obs.chunks_exact_mut(d))
             .enumerate()
         {
-            env.reset_into(seed.map(|s| derive_seed(s, i as u64)), obs);
+            env.reset_into(seed.map(|s| derive_seed(s, i as u64)), obs)?;
         }
         self.returns.fill(0.0);
         self.lengths.fill(0);
@@ -181,7 +192,7 @@ impl VecEnv {
         self.terminated.fill(false);
         self.truncated.fill(false);
         self.success.fill(None);
-        &self.obs
+        Ok(&self.obs)
     }
 
     /// Steps every copy with its row of `actions` (`num_envs x act_dim`, row-major). Every action
@@ -210,6 +221,7 @@ impl VecEnv {
             returns: self.returns.as_mut_ptr(),
             lengths: self.lengths.as_mut_ptr(),
             ended: self.ended.as_mut_ptr(),
+            errors: self.errors.as_mut_ptr(),
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
         let timed = self.steps.is_multiple_of(TIMED_EVERY);
@@ -229,6 +241,11 @@ impl VecEnv {
             }
         };
         self.pool.run(chunks, &run);
+        // The first refusal, by copy index (whatever thread stepped it); the other copies moved.
+        if let Some(e) = self.errors.iter_mut().find_map(Option::take) {
+            self.errors.iter_mut().for_each(|e| *e = None);
+            return Err(e);
+        }
         if let Some(started) = started {
             // A timed step ran on this thread alone: its time per copy is the copy's cost. A
             // step that was preempted counts as at most four times the estimate.
@@ -340,9 +357,13 @@ unsafe fn step_one(l: &Lanes, i: usize, od: usize, ad: usize, nt: usize) {
         let action = std::slice::from_raw_parts(l.actions.add(i * ad), ad);
         let obs = std::slice::from_raw_parts_mut(l.obs.add(i * od), od);
         let terms = std::slice::from_raw_parts_mut(l.terms.add(i * nt), nt);
-        let info = env
-            .step_into(action, obs, terms)
-            .expect("actions were validated before stepping");
+        let info = match env.step_into(action, obs, terms) {
+            Ok(info) => info,
+            Err(e) => {
+                *l.errors.add(i) = Some(e);
+                return;
+            }
+        };
         *l.rewards.add(i) = info.reward;
         *l.terminated.add(i) = info.terminated;
         *l.truncated.add(i) = info.truncated;
@@ -357,7 +378,9 @@ unsafe fn step_one(l: &Lanes, i: usize, od: usize, ad: usize, nt: usize) {
             *ended = Some((*ret, *len));
             *ret = 0.0;
             *len = 0;
-            env.reset_into(None, obs);
+            if let Err(e) = env.reset_into(None, obs) {
+                *l.errors.add(i) = Some(e);
+            }
         } else {
             *ended = None;
         }

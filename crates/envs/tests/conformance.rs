@@ -31,9 +31,14 @@ fn checker_catches_a_broken_env() {
         fn reward_terms(&self) -> &'static [&'static str] {
             &["r"]
         }
-        fn reset_into(&mut self, _seed: Option<u64>, obs: &mut [f64]) {
+        fn reset_into(
+            &mut self,
+            _seed: Option<u64>,
+            obs: &mut [f64],
+        ) -> Result<(), sacsim_envs::EnvError> {
             self.0 += 1;
             obs[0] = self.0 as f64;
+            Ok(())
         }
         fn step_into(
             &mut self,
@@ -74,10 +79,10 @@ fn checker_catches_a_broken_env() {
 #[test]
 fn pendulum_resets_cover_the_reference_ranges() {
     let mut env = Pendulum::new();
-    env.reset(Some(1));
+    env.reset(Some(1)).unwrap();
     let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
     for _ in 0..20_000 {
-        env.reset(None);
+        env.reset(None).unwrap();
         let s = env.state();
         for k in 0..2 {
             lo[k] = lo[k].min(s[k]);
@@ -98,14 +103,14 @@ fn pendulum_resets_cover_the_reference_ranges() {
 #[test]
 fn reacher_resets_follow_the_reference_distributions() {
     let mut env = Reacher::new(ReacherOptions::default()).unwrap();
-    env.reset(Some(3));
+    env.reset(Some(3)).unwrap();
     let n = 20_000;
     let (mut q_max, mut qd_max, mut goal_max): (f64, f64, f64) = (0.0, 0.0, 0.0);
     let mut goal_coord_max: f64 = 0.0;
     let mut inside_disc = 0;
     let mut sum = [0.0; 2];
     for _ in 0..n {
-        let obs = env.reset(None);
+        let obs = env.reset(None).unwrap();
         let q = env.simulation().q();
         let qd = env.simulation().qd();
         let g = env.target();
@@ -137,7 +142,7 @@ fn reacher_resets_follow_the_reference_distributions() {
 #[test]
 fn bad_actions_are_rejected_and_out_of_bound_actions_clip() {
     let mut env = Reacher::new(ReacherOptions::default()).unwrap();
-    env.reset(Some(0));
+    env.reset(Some(0)).unwrap();
     let before = env.simulation().q();
     assert!(matches!(
         env.step(&[0.1]),
@@ -154,7 +159,7 @@ fn bad_actions_are_rejected_and_out_of_bound_actions_clip() {
     assert_eq!(env.simulation().q(), before);
     // Beyond the bounds the torque clips, but the control cost uses the raw action.
     let mut twin = Reacher::new(ReacherOptions::default()).unwrap();
-    twin.reset(Some(0));
+    twin.reset(Some(0)).unwrap();
     let big = env.step(&[3.0, -2.0]).unwrap();
     let clipped = twin.step(&[1.0, -1.0]).unwrap();
     assert_eq!(big.obs, clipped.obs);
@@ -162,7 +167,7 @@ fn bad_actions_are_rejected_and_out_of_bound_actions_clip() {
     assert_eq!(clipped.terms[1], -2.0);
 
     let mut p = Pendulum::new();
-    p.reset(Some(0));
+    p.reset(Some(0)).unwrap();
     let mut q = p.clone();
     let a = p.step(&[5.0]).unwrap();
     let b = q.step(&[2.0]).unwrap();

@@ -29,7 +29,7 @@ fn observation_layout_and_success_on_every_step() {
         let dof = env.arm().dof();
         let od = env.observation_space().dim();
         assert_eq!(od, 2 * dof + dof + 9, "{id}: all joints are revolute");
-        let mut obs = env.reset(Some(5));
+        let mut obs = env.reset(Some(5)).unwrap();
         let mut successes = 0;
         for t in 0..100 {
             let q = env.arm().simulation().q();
@@ -61,7 +61,7 @@ fn observation_layout_and_success_on_every_step() {
             successes += step.info.success.unwrap() as usize;
             obs = step.obs;
             if t == 49 {
-                obs = env.reset(None);
+                obs = env.reset(None).unwrap();
             }
         }
         assert!(successes < 100, "{id}: random actions rarely succeed");
@@ -70,7 +70,7 @@ fn observation_layout_and_success_on_every_step() {
     // its end effector stays there under a zero action.
     let spec = Arc::new(spec_of("reach-planar3", &EnvParams::new()));
     let mut env = Reach::new(spec).unwrap();
-    env.reset(Some(2));
+    env.reset(Some(2)).unwrap();
     let mut snap = env.snapshot();
     let dof = env.arm().dof();
     let ee = env.arm().end_effector();
@@ -91,7 +91,7 @@ fn goals_are_reachable_and_inside_the_box() {
     let mut env = Reach::new(Arc::clone(&spec)).unwrap();
     let shoulder = [0.0, 0.0, 0.36];
     for seed in 0..200 {
-        env.reset(Some(seed));
+        env.reset(Some(seed)).unwrap();
         let g = env.goal();
         for k in 0..3 {
             assert!(
@@ -112,7 +112,7 @@ fn goals_are_reachable_and_inside_the_box() {
     let spec = Arc::new(spec_of("reach-planar3", &EnvParams::new()));
     let mut env = Reach::new(spec).unwrap();
     for seed in 0..200 {
-        env.reset(Some(seed));
+        env.reset(Some(seed)).unwrap();
         let g = env.goal();
         assert!((g[2] - 0.05).abs() < 1e-9, "in the plane: {g:?}");
         assert!(g[0].hypot(g[1]) <= 0.6 + 1e-9, "within reach: {g:?}");
@@ -128,7 +128,7 @@ fn position_control_tracks_the_target_in_the_joint_range() {
         &param(&[("gravity", toml::Value::Boolean(false))]),
     ));
     let mut env = Reach::new(spec).unwrap();
-    env.reset(Some(1));
+    env.reset(Some(1)).unwrap();
     let a = [0.3, -0.2, 0.5, -0.6, 0.1, 0.4, -0.9];
     for _ in 0..100 {
         env.step(&a).unwrap();
@@ -146,7 +146,7 @@ fn position_control_tracks_the_target_in_the_joint_range() {
     // Under gravity it sags by about the gravity torque over the stiffness, not more.
     let spec = Arc::new(spec_of("reach-arm7", &EnvParams::new()));
     let mut env = Reach::new(spec).unwrap();
-    env.reset(Some(1));
+    env.reset(Some(1)).unwrap();
     for _ in 0..100 {
         env.step(&a).unwrap();
     }
@@ -183,7 +183,7 @@ fn torque_control_scales_the_action_by_the_effort_limit() {
     let spec = load_spec_file(&dir.join("one.toml"), &EnvParams::new()).unwrap();
     assert_eq!((spec.obs_dim, spec.act_dim), (2 + 1 + 9, 1));
     let mut env = spec.make().unwrap();
-    let obs = env.reset(Some(0));
+    let obs = env.reset(Some(0)).unwrap();
     assert_eq!(obs[2], 0.0, "at rest");
     let t = env.step(&[0.5]).unwrap();
     // qd after one step = torque / inertia * dt = 0.5 * 7 / (0.35 + 0.15) * 0.001.
@@ -195,7 +195,7 @@ fn torque_control_scales_the_action_by_the_effort_limit() {
     );
     // Clipped at the limit.
     let mut env = spec.make().unwrap();
-    env.reset(Some(0));
+    env.reset(Some(0)).unwrap();
     let t = env.step(&[3.0]).unwrap();
     assert!(
         (t.obs[2] - 2.0 * want).abs() < 1e-3 * want,
@@ -220,8 +220,8 @@ fn a_torque_arm_runs_on_the_chain_engine_and_a_servoed_one_is_refused() {
     let (mut a, mut b) = (Reach::new(chain).unwrap(), Reach::new(rapier).unwrap());
     let dim = a.observation_space().dim();
     let (mut oa, mut ob) = (vec![0.0; dim], vec![0.0; dim]);
-    a.reset_into(Some(3), &mut oa);
-    b.reset_into(Some(3), &mut ob);
+    a.reset_into(Some(3), &mut oa).unwrap();
+    b.reset_into(Some(3), &mut ob).unwrap();
     // The same reset on both engines (rapier keeps its state in f32).
     for (x, y) in oa.iter().zip(&ob) {
         assert!((x - y).abs() < 1e-6, "{oa:?}\n{ob:?}");

@@ -5,7 +5,7 @@ use sacsim_envs::*;
 
 fn run(kind: &str, num_envs: usize, threads: usize, steps: usize) -> Vec<u64> {
     let mut venv = make_vec(kind, &EnvParams::new(), num_envs, threads).unwrap();
-    venv.reset(11);
+    venv.reset(11).unwrap();
     let ad = venv.act_dim();
     let mut trace = Vec::new();
     let mut actions = vec![0.0; num_envs * ad];
@@ -41,8 +41,8 @@ fn copies_are_independent_of_batch_size() {
     // Copy i depends only on i and the seed: its trajectory is the same in a batch of 3 or 5.
     let mut small = make_vec("pendulum", &EnvParams::new(), 3, 1).unwrap();
     let mut large = make_vec("pendulum", &EnvParams::new(), 5, 2).unwrap();
-    small.reset(5);
-    large.reset(5);
+    small.reset(5).unwrap();
+    large.reset(5).unwrap();
     for _ in 0..250 {
         small.step(&[0.5, -0.5, 1.0]).unwrap();
         large.step(&[0.5, -0.5, 1.0, 0.0, 0.0]).unwrap();
@@ -53,10 +53,10 @@ fn copies_are_independent_of_batch_size() {
 #[test]
 fn auto_reset_hands_back_the_true_final_observation() {
     let mut venv = make_vec("pendulum", &EnvParams::new(), 2, 2).unwrap();
-    venv.reset(1);
+    venv.reset(1).unwrap();
     // A twin single env follows copy 0 to know its true final observation.
     let mut twin = make("pendulum", &EnvParams::new()).unwrap();
-    twin.reset(Some(derive_seed(1, 0)));
+    twin.reset(Some(derive_seed(1, 0))).unwrap();
     let mut returns = 0.0;
     for t in 0..PENDULUM_MAX_EPISODE_STEPS {
         venv.step(&[0.3, 0.3]).unwrap();
@@ -69,7 +69,7 @@ fn auto_reset_hands_back_the_true_final_observation() {
             assert_eq!(venv.final_obs(0).unwrap(), &tr.obs[..]);
             assert_eq!(venv.next_obs(0), &tr.obs[..]);
             // The row now holds the next episode's first observation, from the continued stream.
-            let first = twin.reset(None);
+            let first = twin.reset(None).unwrap();
             assert_eq!(&venv.obs()[..3], &first[..]);
             let (ret, len) = venv.ended_episode(0).unwrap();
             assert_eq!(len, PENDULUM_MAX_EPISODE_STEPS);
@@ -84,7 +84,7 @@ fn auto_reset_hands_back_the_true_final_observation() {
 #[test]
 fn bad_batched_actions_are_rejected_before_any_copy_moves() {
     let mut venv = make_vec("reacher", &EnvParams::new(), 3, 2).unwrap();
-    venv.reset(0);
+    venv.reset(0).unwrap();
     let before = venv.obs().to_vec();
     assert!(venv.step(&[0.0; 5]).is_err());
     assert!(venv.step(&[0.0, 0.0, 0.1, 0.1, f64::NAN, 0.0]).is_err());

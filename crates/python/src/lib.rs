@@ -24,6 +24,28 @@ create_exception!(
     "Training diverged: a loss, a parameter or an action became NaN or infinite."
 );
 
+create_exception!(
+    _sacsim,
+    InternalError,
+    PyRuntimeError,
+    "A bug in sacsim: Rust code panicked. The message says where; please report it."
+);
+
+/// Runs `f`, turning a Rust panic into [`InternalError`] with the panic's message, so that no
+/// `PanicException` (a `BaseException` that `except Exception` does not catch) reaches Python.
+pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+        let message = payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "a panic without a message".into());
+        Err(InternalError::new_err(format!(
+            "internal error (a bug in sacsim, please report it): {message}"
+        )))
+    })
+}
+
 /// A Python exception with the CLI's message: `FileNotFoundError` for a file that is not there,
 /// `ValueError` for bad parameters.
 fn env_err(e: EnvError) -> PyErr {
@@ -170,14 +192,16 @@ fn spec_info<'py>(
     file: Option<String>,
     params: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let config = env_config(id, file, params)?;
-    let spec = config.spec().map_err(env_err)?;
-    let env = spec.make().map_err(env_err)?;
-    spec_dict(py, &spec, env.as_ref())
+    crate::guard(move || {
+        let config = env_config(id, file, params)?;
+        let spec = config.spec().map_err(env_err)?;
+        let env = spec.make().map_err(env_err)?;
+        spec_dict(py, &spec, env.as_ref())
+    })
 }
 
 /// One environment copy (time-limited), stepped from Python.
-#[pyclass(unsendable)]
+#[pyclass]
 struct RawEnv {
     env: Box<dyn Env>,
     obs: Vec<f64>,
@@ -190,21 +214,29 @@ impl RawEnv {
     #[new]
     #[pyo3(signature = (id=None, file=None, params="{}"))]
     fn new(id: Option<String>, file: Option<String>, params: &str) -> PyResult<Self> {
-        let config = env_config(id, file, params)?;
-        let env = config.spec().and_then(|s| s.make()).map_err(env_err)?;
-        Ok(RawEnv {
-            obs: vec![0.0; env.observation_space().dim()],
-            terms: vec![0.0; env.reward_terms().len()],
-            action: vec![0.0; env.action_space().dim()],
-            env,
+        crate::guard(move || {
+            let config = env_config(id, file, params)?;
+            let env = config.spec().and_then(|s| s.make()).map_err(env_err)?;
+            Ok(RawEnv {
+                obs: vec![0.0; env.observation_space().dim()],
+                terms: vec![0.0; env.reward_terms().len()],
+                action: vec![0.0; env.action_space().dim()],
+                env,
+            })
         })
     }
 
     /// Starts an episode (reseeding with `seed` if given); returns the first observation.
     #[pyo3(signature = (seed=None))]
-    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> Bound<'py, PyArray1<f64>> {
-        self.env.reset_into(seed, &mut self.obs);
-        PyArray1::from_slice(py, &self.obs)
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        crate::guard(move || {
+            self.env.reset_into(seed, &mut self.obs).map_err(env_err)?;
+            Ok(PyArray1::from_slice(py, &self.obs))
+        })
     }
 
     /// One step: `(obs, reward, terminated, truncated, info)`, the info holding the reward
@@ -221,44 +253,46 @@ impl RawEnv {
         bool,
         Bound<'py, PyDict>,
     )> {
-        if action.len() != self.action.len() {
-            return Err(PyValueError::new_err(format!(
-                "action has {} values: expected {}",
-                action.len(),
-                self.action.len()
-            )));
-        }
-        match action.as_slice() {
-            Ok(a) => self.action.copy_from_slice(a),
-            Err(_) => {
-                for (d, s) in self.action.iter_mut().zip(action.as_array().iter()) {
-                    *d = *s;
+        crate::guard(move || {
+            if action.len() != self.action.len() {
+                return Err(PyValueError::new_err(format!(
+                    "action has {} values: expected {}",
+                    action.len(),
+                    self.action.len()
+                )));
+            }
+            match action.as_slice() {
+                Ok(a) => self.action.copy_from_slice(a),
+                Err(_) => {
+                    for (d, s) in self.action.iter_mut().zip(action.as_array().iter()) {
+                        *d = *s;
+                    }
                 }
             }
-        }
-        let info = self
-            .env
-            .step_into(&self.action, &mut self.obs, &mut self.terms)
-            .map_err(env_err)?;
-        let d = PyDict::new(py);
-        for (name, v) in self.env.reward_terms().iter().zip(&self.terms) {
-            d.set_item(*name, *v)?;
-        }
-        if let Some(s) = info.success {
-            d.set_item("is_success", s)?;
-        }
-        Ok((
-            PyArray1::from_slice(py, &self.obs),
-            info.reward,
-            info.terminated,
-            info.truncated,
-            d,
-        ))
+            let info = self
+                .env
+                .step_into(&self.action, &mut self.obs, &mut self.terms)
+                .map_err(env_err)?;
+            let d = PyDict::new(py);
+            for (name, v) in self.env.reward_terms().iter().zip(&self.terms) {
+                d.set_item(*name, *v)?;
+            }
+            if let Some(s) = info.success {
+                d.set_item("is_success", s)?;
+            }
+            Ok((
+                PyArray1::from_slice(py, &self.obs),
+                info.reward,
+                info.terminated,
+                info.truncated,
+                d,
+            ))
+        })
     }
 }
 
 /// `num_envs` copies stepped together by the Rust `VecEnv` (same-step autoreset).
-#[pyclass(unsendable)]
+#[pyclass]
 struct RawVecEnv {
     venv: VecEnv,
     actions: Vec<f64>,
@@ -275,20 +309,22 @@ impl RawVecEnv {
         file: Option<String>,
         params: &str,
     ) -> PyResult<Self> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs is 0: expected at least 1"));
-        }
-        if threads == 0 {
-            return Err(PyValueError::new_err("threads is 0: expected at least 1"));
-        }
-        let config = env_config(id, file, params)?;
-        let venv = config
-            .spec()
-            .and_then(|s| s.make_vec(num_envs, threads))
-            .map_err(env_err)?;
-        Ok(RawVecEnv {
-            actions: vec![0.0; num_envs * venv.act_dim()],
-            venv,
+        crate::guard(move || {
+            if num_envs == 0 {
+                return Err(PyValueError::new_err("num_envs is 0: expected at least 1"));
+            }
+            if threads == 0 {
+                return Err(PyValueError::new_err("threads is 0: expected at least 1"));
+            }
+            let config = env_config(id, file, params)?;
+            let venv = config
+                .spec()
+                .and_then(|s| s.make_vec(num_envs, threads))
+                .map_err(env_err)?;
+            Ok(RawVecEnv {
+                actions: vec![0.0; num_envs * venv.act_dim()],
+                venv,
+            })
         })
     }
 
@@ -296,9 +332,11 @@ impl RawVecEnv {
     /// returns the observations, `num_envs x obs_dim`.
     #[pyo3(signature = (seed=None))]
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyAny>> {
-        let (n, d) = (self.venv.num_envs(), self.venv.obs_dim());
-        let obs = self.venv.reset_with(seed);
-        Ok(PyArray1::from_slice(py, obs).reshape([n, d])?.into_any())
+        crate::guard(move || {
+            let (n, d) = (self.venv.num_envs(), self.venv.obs_dim());
+            let obs = self.venv.reset_with(seed).map_err(env_err)?;
+            Ok(PyArray1::from_slice(py, obs).reshape([n, d])?.into_any())
+        })
     }
 
     /// Steps every copy (the GIL released): `(obs, rewards, terminated, truncated, final_obs,
@@ -319,56 +357,58 @@ impl RawVecEnv {
         Bound<'py, PyArray1<i8>>,
         Bound<'py, PyAny>,
     )> {
-        let (n, od, ad) = (
-            self.venv.num_envs(),
-            self.venv.obs_dim(),
-            self.venv.act_dim(),
-        );
-        let shape = actions.shape();
-        if shape != [n, ad] {
-            return Err(PyValueError::new_err(format!(
-                "actions have shape {shape:?}: expected ({n}, {ad})"
-            )));
-        }
-        match actions.as_slice() {
-            Ok(a) => self.actions.copy_from_slice(a),
-            Err(_) => {
-                for (d, s) in self.actions.iter_mut().zip(actions.as_array().iter()) {
-                    *d = *s;
+        crate::guard(move || {
+            let (n, od, ad) = (
+                self.venv.num_envs(),
+                self.venv.obs_dim(),
+                self.venv.act_dim(),
+            );
+            let shape = actions.shape();
+            if shape != [n, ad] {
+                return Err(PyValueError::new_err(format!(
+                    "actions have shape {shape:?}: expected ({n}, {ad})"
+                )));
+            }
+            match actions.as_slice() {
+                Ok(a) => self.actions.copy_from_slice(a),
+                Err(_) => {
+                    for (d, s) in self.actions.iter_mut().zip(actions.as_array().iter()) {
+                        *d = *s;
+                    }
                 }
             }
-        }
-        let (venv, acts) = (&mut self.venv, &self.actions);
-        py.detach(|| venv.step(acts)).map_err(env_err)?;
-        let venv = &self.venv;
-        let obs = PyArray1::from_slice(py, venv.obs()).reshape([n, od])?;
-        let final_obs = numpy::PyArray2::<f64>::zeros(py, [n, od], false);
-        {
-            // SAFETY: the array was just created here and nothing else refers to it.
-            let f = unsafe { final_obs.as_slice_mut() }.expect("contiguous");
-            for i in 0..n {
-                if let Some(row) = venv.final_obs(i) {
-                    f[i * od..(i + 1) * od].copy_from_slice(row);
+            let (venv, acts) = (&mut self.venv, &self.actions);
+            py.detach(|| venv.step(acts)).map_err(env_err)?;
+            let venv = &self.venv;
+            let obs = PyArray1::from_slice(py, venv.obs()).reshape([n, od])?;
+            let final_obs = numpy::PyArray2::<f64>::zeros(py, [n, od], false);
+            {
+                // SAFETY: the array was just created here and nothing else refers to it.
+                let f = unsafe { final_obs.as_slice_mut() }.expect("contiguous");
+                for i in 0..n {
+                    if let Some(row) = venv.final_obs(i) {
+                        f[i * od..(i + 1) * od].copy_from_slice(row);
+                    }
                 }
             }
-        }
-        let success: Vec<i8> = venv
-            .success()
-            .iter()
-            .map(|s| s.map_or(-1, |b| b as i8))
-            .collect();
-        let nt = venv.reward_terms().len() / n.max(1);
-        Ok((
-            obs.into_any(),
-            PyArray1::from_slice(py, venv.rewards()),
-            PyArray1::from_slice(py, venv.terminated()),
-            PyArray1::from_slice(py, venv.truncated()),
-            final_obs.into_any(),
-            PyArray1::from_vec(py, success),
-            PyArray1::from_slice(py, venv.reward_terms())
-                .reshape([n, nt])?
-                .into_any(),
-        ))
+            let success: Vec<i8> = venv
+                .success()
+                .iter()
+                .map(|s| s.map_or(-1, |b| b as i8))
+                .collect();
+            let nt = venv.reward_terms().len() / n.max(1);
+            Ok((
+                obs.into_any(),
+                PyArray1::from_slice(py, venv.rewards()),
+                PyArray1::from_slice(py, venv.terminated()),
+                PyArray1::from_slice(py, venv.truncated()),
+                final_obs.into_any(),
+                PyArray1::from_vec(py, success),
+                PyArray1::from_slice(py, venv.reward_terms())
+                    .reshape([n, nt])?
+                    .into_any(),
+            ))
+        })
     }
 
     /// Number of copies.
@@ -385,7 +425,7 @@ impl RawVecEnv {
 }
 
 /// A trained policy loaded on its own from a run folder.
-#[pyclass(unsendable)]
+#[pyclass]
 struct RawPolicy {
     policy: Policy,
 }
@@ -395,14 +435,16 @@ impl RawPolicy {
     #[new]
     #[pyo3(signature = (run_dir, checkpoint=None))]
     fn new(run_dir: PathBuf, checkpoint: Option<u64>) -> PyResult<Self> {
-        if !run_dir.is_dir() {
-            return Err(PyFileNotFoundError::new_err(format!(
-                "{}: no such run folder",
-                run_dir.display()
-            )));
-        }
-        Ok(RawPolicy {
-            policy: Policy::load(&run_dir, checkpoint).map_err(sac_err)?,
+        crate::guard(move || {
+            if !run_dir.is_dir() {
+                return Err(PyFileNotFoundError::new_err(format!(
+                    "{}: no such run folder",
+                    run_dir.display()
+                )));
+            }
+            Ok(RawPolicy {
+                policy: Policy::load(&run_dir, checkpoint).map_err(sac_err)?,
+            })
         })
     }
 
@@ -413,36 +455,40 @@ impl RawPolicy {
         py: Python<'py>,
         obs: PyReadonlyArrayDyn<'py, f64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let od = self.policy.obs_dim();
-        let ad = self.policy.act_dim();
-        let shape = obs.shape().to_vec();
-        let (rows, single) = match shape.as_slice() {
-            [d] if *d == od => (1, true),
-            [r, d] if *d == od => (*r, false),
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "observations have shape {shape:?}: expected ({od},) or (rows, {od})"
-                )));
-            }
-        };
-        let data: Vec<f64> = obs.as_array().iter().copied().collect();
-        let mut out = vec![0.0; rows * ad];
-        self.policy.act(&data, rows, &mut out);
-        let arr = PyArray1::from_vec(py, out);
-        Ok(if single {
-            arr.into_any()
-        } else {
-            arr.reshape([rows, ad])?.into_any()
+        crate::guard(move || {
+            let od = self.policy.obs_dim();
+            let ad = self.policy.act_dim();
+            let shape = obs.shape().to_vec();
+            let (rows, single) = match shape.as_slice() {
+                [d] if *d == od => (1, true),
+                [r, d] if *d == od => (*r, false),
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "observations have shape {shape:?}: expected ({od},) or (rows, {od})"
+                    )));
+                }
+            };
+            let data: Vec<f64> = obs.as_array().iter().copied().collect();
+            let mut out = vec![0.0; rows * ad];
+            self.policy.act(&data, rows, &mut out);
+            let arr = PyArray1::from_vec(py, out);
+            Ok(if single {
+                arr.into_any()
+            } else {
+                arr.reshape([rows, ad])?.into_any()
+            })
         })
     }
 
     /// The actor's weights by their safetensors names, as float32 arrays of their shapes.
     fn tensors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for (name, shape, values) in self.policy.tensors() {
-            d.set_item(name, PyArray1::from_vec(py, values).reshape(shape)?)?;
-        }
-        Ok(d)
+        crate::guard(move || {
+            let d = PyDict::new(py);
+            for (name, shape, values) in self.policy.tensors() {
+                d.set_item(name, PyArray1::from_vec(py, values).reshape(shape)?)?;
+            }
+            Ok(d)
+        })
     }
 
     #[getter]
@@ -502,7 +548,7 @@ fn time_rust_vec_step(
             "actions: expected num_envs x act_dim values",
         ));
     }
-    venv.reset(seed);
+    venv.reset(seed).map_err(env_err)?;
     py.detach(|| {
         let start = std::time::Instant::now();
         for _ in 0..steps {
@@ -523,5 +569,6 @@ fn _sacsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(spec_info, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add("DivergedError", m.py().get_type::<DivergedError>())?;
+    m.add("InternalError", m.py().get_type::<InternalError>())?;
     Ok(())
 }

@@ -172,90 +172,100 @@ pub fn train<'py>(
     force: bool,
     resume: bool,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
-    if threads == 0 {
-        return Err(PyValueError::new_err("threads is 0: expected at least 1"));
-    }
-    let (mut trainer, dir, resumed_at) = if resume {
-        let dir = out.ok_or_else(|| PyValueError::new_err("resume needs out: the run folder"))?;
-        let on_disk = run_folder::read_config(&dir).map_err(sac_err)?;
-        let ck = latest_checkpoint(&dir).ok_or_else(|| {
-            pyo3::exceptions::PyFileNotFoundError::new_err(format!(
-                "{}: the run has no complete checkpoint to continue from",
-                dir.display()
-            ))
-        })?;
-        let mut t = py
-            .detach(|| Trainer::load_checkpoint(&ck.path, threads, None))
-            .map_err(sac_err)?;
-        if let Some(s) = steps {
-            t.set_total_steps(s);
-            let run = t.run_config().unwrap_or(RunConfig {
-                env: on_disk.env.clone(),
-                sac: t.config().clone(),
-            });
-            run_folder::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())
+    crate::guard(move || {
+        if !(1..=sacsim_envs::MAX_THREADS).contains(&threads) {
+            return Err(PyValueError::new_err(format!(
+                "threads is {threads}: expected from 1 to {}",
+                sacsim_envs::MAX_THREADS
+            )));
+        }
+        let (mut trainer, dir, resumed_at) = if resume {
+            let dir =
+                out.ok_or_else(|| PyValueError::new_err("resume needs out: the run folder"))?;
+            let on_disk = run_folder::read_config(&dir).map_err(sac_err)?;
+            let ck = latest_checkpoint(&dir).ok_or_else(|| {
+                pyo3::exceptions::PyFileNotFoundError::new_err(format!(
+                    "{}: the run has no complete checkpoint to continue from",
+                    dir.display()
+                ))
+            })?;
+            let mut t = py
+                .detach(|| Trainer::load_checkpoint(&ck.path, threads, None))
                 .map_err(sac_err)?;
-        }
-        (t, dir, Some(ck.step))
-    } else {
-        let env = env_config(env_id, env_file, env_params)?;
-        let sac = resolve(&env, config, seed, steps)?;
-        let run = RunConfig { env, sac };
-        let dir = out.unwrap_or_else(|| run_folder::default_run_dir(&run));
-        let t = py
-            .detach(|| Trainer::new(run.clone(), threads))
-            .map_err(sac_err)?;
-        run_folder::create(&dir, force).map_err(sac_err)?;
-        let resolved = RunConfig {
-            env: run.env,
-            sac: t.config().clone(),
+            if let Some(s) = steps {
+                t.set_total_steps(s);
+                let run = t.run_config().unwrap_or(RunConfig {
+                    env: on_disk.env.clone(),
+                    sac: t.config().clone(),
+                });
+                run_folder::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())
+                    .map_err(sac_err)?;
+            }
+            (t, dir, Some(ck.step))
+        } else {
+            let env = env_config(env_id, env_file, env_params)?;
+            let sac = resolve(&env, config, seed, steps)?;
+            let run = RunConfig { env, sac };
+            let dir = out.unwrap_or_else(|| run_folder::default_run_dir(&run));
+            let t = py
+                .detach(|| Trainer::new(run.clone(), threads))
+                .map_err(sac_err)?;
+            run_folder::create(&dir, force).map_err(sac_err)?;
+            let resolved = RunConfig {
+                env: run.env,
+                sac: t.config().clone(),
+            };
+            run_folder::write_atomic(&dir.join(CONFIG), resolved.to_toml().as_bytes())
+                .map_err(sac_err)?;
+            (t, dir, None)
         };
-        run_folder::write_atomic(&dir.join(CONFIG), resolved.to_toml().as_bytes())
-            .map_err(sac_err)?;
-        (t, dir, None)
-    };
-    let total = trainer.config().total_steps;
-    let (low, high) = trainer.action_bounds();
-    let actions = resumed_at
-        .and_then(|_| ActionHistograms::load(&dir.join(ACTIONS)))
-        .unwrap_or_else(|| ActionHistograms::new(low, high, total));
-    let mut cb = PyCallback {
-        metrics: Csv::open(&dir.join(METRICS), METRICS_HEADER, resumed_at).map_err(sac_err)?,
-        evals: Csv::open(&dir.join(EVALS), EVALS_HEADER, resumed_at).map_err(sac_err)?,
-        actions,
-        callback,
-        error: None,
-        write_error: None,
-        steps_since_signal_check: 0,
-    };
-    let every = trainer.config().checkpoint_interval;
-    let save = |trainer: &Trainer, cb: &PyCallback, dir: &Path| -> Result<PathBuf, SacError> {
-        let ck = trainer.save_checkpoint(dir)?;
-        cb.actions.save(&dir.join(ACTIONS))?;
-        Ok(ck)
-    };
-    while !trainer.finished() {
-        let steps_now = trainer.env_steps();
-        let next = steps_now
-            .checked_div(every)
-            .map_or(total, |k| ((k + 1) * every).min(total));
-        let result = py.detach(|| {
-            let r = trainer.run(next, &mut cb);
-            r.map(|stopped| (stopped, save(&trainer, &cb, &dir)))
-        });
-        let (stopped, saved) = result.map_err(sac_err)?;
-        saved.map_err(sac_err)?;
-        if let Some(e) = cb.write_error.take() {
-            return Err(sac_err(e));
+        let total = trainer.config().total_steps;
+        let (low, high) = trainer.action_bounds();
+        let saved = match resumed_at {
+            Some(_) => ActionHistograms::load(&dir.join(ACTIONS))
+                .map_err(sac_err)?
+                .filter(|h| h.low.len() == low.len()),
+            None => None,
+        };
+        let actions = saved.unwrap_or_else(|| ActionHistograms::new(low, high, total));
+        let mut cb = PyCallback {
+            metrics: Csv::open(&dir.join(METRICS), METRICS_HEADER, resumed_at).map_err(sac_err)?,
+            evals: Csv::open(&dir.join(EVALS), EVALS_HEADER, resumed_at).map_err(sac_err)?,
+            actions,
+            callback,
+            error: None,
+            write_error: None,
+            steps_since_signal_check: 0,
+        };
+        let every = trainer.config().checkpoint_interval;
+        let save = |trainer: &Trainer, cb: &PyCallback, dir: &Path| -> Result<PathBuf, SacError> {
+            let ck = trainer.save_checkpoint(dir)?;
+            cb.actions.save(&dir.join(ACTIONS))?;
+            Ok(ck)
+        };
+        while !trainer.finished() {
+            let steps_now = trainer.env_steps();
+            let next = steps_now
+                .checked_div(every)
+                .map_or(total, |k| ((k + 1) * every).min(total));
+            let result = py.detach(|| {
+                let r = trainer.run(next, &mut cb);
+                r.map(|stopped| (stopped, save(&trainer, &cb, &dir)))
+            });
+            let (stopped, saved) = result.map_err(sac_err)?;
+            saved.map_err(sac_err)?;
+            if let Some(e) = cb.write_error.take() {
+                return Err(sac_err(e));
+            }
+            if stopped {
+                // Ctrl-C (KeyboardInterrupt) or the callback's own error, after the checkpoint.
+                return Err(cb.error.take().unwrap_or_else(|| {
+                    pyo3::exceptions::PyKeyboardInterrupt::new_err("training stopped")
+                }));
+            }
         }
-        if stopped {
-            // Ctrl-C (KeyboardInterrupt) or the callback's own error, after the checkpoint.
-            return Err(cb.error.take().unwrap_or_else(|| {
-                pyo3::exceptions::PyKeyboardInterrupt::new_err("training stopped")
-            }));
-        }
-    }
-    let episodes = trainer.config().eval_episodes.max(1);
-    let eval = py.detach(|| trainer.evaluate(episodes)).map_err(sac_err)?;
-    Ok((dir.display().to_string(), eval_dict(py, &eval)?))
+        let episodes = trainer.config().eval_episodes.max(1);
+        let eval = py.detach(|| trainer.evaluate(episodes)).map_err(sac_err)?;
+        Ok((dir.display().to_string(), eval_dict(py, &eval)?))
+    })
 }

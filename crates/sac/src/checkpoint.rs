@@ -756,6 +756,24 @@ impl Policy {
         })
     }
 
+    /// Checks that the policy fits the env of `spec`: its observation and action dimensions
+    /// are the env's, or the error naming both shapes.
+    pub fn check_fits(&self, spec: &sacsim_envs::EnvSpec) -> Result<(), SacError> {
+        if (self.obs_dim(), self.act_dim()) == (spec.obs_dim, spec.act_dim)
+            && self.low.len() == spec.act_dim
+        {
+            return Ok(());
+        }
+        Err(SacError::ShapeMismatch {
+            policy: self.path.display().to_string(),
+            env: spec.id.clone(),
+            policy_obs: self.obs_dim(),
+            policy_act: self.act_dim(),
+            env_obs: spec.obs_dim,
+            env_act: spec.act_dim,
+        })
+    }
+
     /// Observation dimension.
     pub fn obs_dim(&self) -> usize {
         self.actor.inputs()

@@ -170,6 +170,18 @@ pub struct SacConfig {
     pub save_replay: bool,
 }
 
+/// The most environment copies (`num_envs`, and `eval_episodes`, which are stepped as copies).
+pub const MAX_NUM_ENVS: usize = 65_536;
+/// The largest minibatch.
+pub const MAX_BATCH_SIZE: usize = 1 << 20;
+/// The largest replay buffer, in transitions (a buffer that the machine cannot hold is refused
+/// when it is allocated, below this).
+pub const MAX_BUFFER_SIZE: usize = 1 << 32;
+/// The most hidden layers.
+pub const MAX_LAYERS: usize = 64;
+/// The widest hidden layer.
+pub const MAX_WIDTH: usize = 65_536;
+
 /// Keys of the first release's flat config that belonged to the environment.
 const OLD_ENV_KEYS: [&str; 2] = ["env", "reacher_substeps"];
 
@@ -256,7 +268,7 @@ impl SacConfig {
     /// learns the temperature instead.
     pub fn preset_for(spec: &EnvSpec, variant: Variant) -> Result<Self, SacError> {
         let mut sac = SacConfig::default();
-        let source = format!("the preset of env '{}'", spec.id);
+        let source = format!("{} [sac] (the preset of env '{}')", spec.source, spec.id);
         sac.merge_table(spec.preset.clone(), &source)?;
         Ok(match variant {
             Variant::Sac => SacConfig { variant, ..sac },
@@ -476,6 +488,27 @@ impl SacConfig {
         }
         if self.log_interval == 0 {
             return bad("log_interval", "is 0: expected at least 1".into());
+        }
+        for (key, value, max) in [
+            ("num_envs", self.num_envs, MAX_NUM_ENVS),
+            ("eval_episodes", self.eval_episodes, MAX_NUM_ENVS),
+            ("batch_size", self.batch_size, MAX_BATCH_SIZE),
+            ("buffer_size", self.buffer_size, MAX_BUFFER_SIZE),
+            ("hidden", self.hidden.len(), MAX_LAYERS),
+        ] {
+            if value > max {
+                let what = if key == "hidden" { " layers" } else { "" };
+                return bad(
+                    key,
+                    format!("is {value}{what}: expected at most {max}{what}"),
+                );
+            }
+        }
+        if let Some(w) = self.hidden.iter().find(|w| **w > MAX_WIDTH) {
+            return bad(
+                "hidden",
+                format!("holds {w}: expected widths of at most {MAX_WIDTH}"),
+            );
         }
         Ok(())
     }

@@ -30,6 +30,24 @@ pub enum SacError {
     /// A run folder could not be created, read or written (the message names it).
     #[error("{0}")]
     RunFolder(String),
+    /// A policy and an environment of different shapes met.
+    #[error(
+        "{policy}: the policy takes a {policy_obs}-d observation and gives a {policy_act}-d action, but env '{env}' has a {env_obs}-d observation and a {env_act}-d action (was the env's spec or robot file changed after training?)"
+    )]
+    ShapeMismatch {
+        /// The checkpoint.
+        policy: String,
+        /// The env's id.
+        env: String,
+        /// The policy's observation dimension.
+        policy_obs: usize,
+        /// The policy's action dimension.
+        policy_act: usize,
+        /// The env's observation dimension.
+        env_obs: usize,
+        /// The env's action dimension.
+        env_act: usize,
+    },
     /// A checkpoint could not be written or read.
     #[error("checkpoint {path}: {message}")]
     Checkpoint {

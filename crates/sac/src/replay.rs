@@ -88,19 +88,52 @@ pub struct ReplayBuffer {
 
 impl ReplayBuffer {
     /// An empty buffer of `capacity` transitions.
+    ///
+    /// # Panics
+    /// If the memory cannot be had; [`ReplayBuffer::try_new`] returns an error instead.
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
-        ReplayBuffer {
+        Self::try_new(capacity, obs_dim, act_dim).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// An empty buffer of `capacity` transitions, or the error naming `buffer_size` and the
+    /// memory it needs when that size overflows or the allocation is refused.
+    pub fn try_new(capacity: usize, obs_dim: usize, act_dim: usize) -> Result<Self, SacError> {
+        let per_transition = 2 * obs_dim + act_dim + 2;
+        let refuse = |why: &str| SacError::Config {
+            key: "buffer_size".into(),
+            message: format!(
+                "is {capacity}: {} floats of {per_transition} per transition {why}",
+                capacity.saturating_mul(per_transition)
+            ),
+        };
+        capacity
+            .checked_mul(per_transition)
+            .and_then(|n| n.checked_mul(std::mem::size_of::<f32>()))
+            .filter(|&bytes| bytes <= isize::MAX as usize)
+            .ok_or_else(|| refuse("overflow the address space"))?;
+        let zeros = |n: usize| -> Result<Vec<f32>, SacError> {
+            let mut v = Vec::new();
+            v.try_reserve_exact(n).map_err(|_| {
+                refuse(&format!(
+                    "need {:.1} GiB, which cannot be allocated on this machine",
+                    (capacity * per_transition * 4) as f64 / (1u64 << 30) as f64
+                ))
+            })?;
+            v.resize(n, 0.0);
+            Ok(v)
+        };
+        Ok(ReplayBuffer {
             capacity,
             obs_dim,
             act_dim,
             len: 0,
             next: 0,
-            obs: vec![0.0; capacity * obs_dim],
-            action: vec![0.0; capacity * act_dim],
-            reward: vec![0.0; capacity],
-            next_obs: vec![0.0; capacity * obs_dim],
-            terminated: vec![0.0; capacity],
-        }
+            obs: zeros(capacity * obs_dim)?,
+            action: zeros(capacity * act_dim)?,
+            reward: zeros(capacity)?,
+            next_obs: zeros(capacity * obs_dim)?,
+            terminated: zeros(capacity)?,
+        })
     }
 
     /// Transitions held.

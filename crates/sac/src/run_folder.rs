@@ -175,10 +175,14 @@ pub fn create(dir: &Path, force: bool) -> Result<()> {
                 .with_context(|| format!("--force: cannot clear {}", dir.display()))?;
         }
     }
-    std::fs::create_dir_all(dir.join("plots"))
+    // The marker first: a folder sacsim made is marked before anything else is in it, so a
+    // failed write leaves it empty or marked, and --out or --force can take it again.
+    std::fs::create_dir_all(dir)
         .with_context(|| format!("--out {}: cannot create the run folder", dir.display()))?;
     write_marker(dir)
         .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?;
+    std::fs::create_dir_all(dir.join("plots"))
+        .with_context(|| format!("--out {}: cannot create plots/", dir.display()))?;
     Ok(())
 }
 
@@ -397,9 +401,60 @@ impl ActionHistograms {
         }
     }
 
-    /// Reads saved histograms.
-    pub fn load(path: &Path) -> Option<Self> {
-        serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    /// Reads saved histograms: `Ok(None)` when there is no file, an error naming the file and
+    /// the field when it is not histograms of a consistent shape (it is never used half-read).
+    pub fn load(path: &Path) -> Result<Option<Self>> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => bail!("{}: cannot read: {e}", path.display()),
+        };
+        let h: Self = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not action histograms", path.display()))?;
+        h.check()
+            .map_err(|m| SacError::RunFolder(format!("{}: {m}", path.display())))?;
+        Ok(Some(h))
+    }
+
+    /// Whether the fields agree: at least one bin, as many bounds, early and late rows as
+    /// dimensions, `bins` counts in every row, finite bounds with low below high.
+    fn check(&self) -> std::result::Result<(), String> {
+        let dims = self.low.len();
+        if self.bins == 0 || self.bins > 100_000 {
+            return Err(format!("\"bins\" is {}: expected 1 to 100000", self.bins));
+        }
+        for (name, len) in [
+            ("high", self.high.len()),
+            ("early", self.early.len()),
+            ("late", self.late.len()),
+        ] {
+            if len != dims {
+                return Err(format!(
+                    "\"{name}\" has {len} entries, \"low\" has {dims}: expected one per action dimension"
+                ));
+            }
+        }
+        if let Some(row) = self
+            .early
+            .iter()
+            .chain(&self.late)
+            .find(|r| r.len() != self.bins)
+        {
+            return Err(format!(
+                "a histogram row has {} counts: expected \"bins\" = {}",
+                row.len(),
+                self.bins
+            ));
+        }
+        if let Some(j) = (0..dims).find(|&j| {
+            !(self.low[j].is_finite() && self.high[j].is_finite() && self.low[j] < self.high[j])
+        }) {
+            return Err(format!(
+                "dimension {j} has low {} and high {}: expected finite bounds with low < high",
+                self.low[j], self.high[j]
+            ));
+        }
+        Ok(())
     }
 
     /// Writes them.

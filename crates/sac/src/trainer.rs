@@ -275,7 +275,16 @@ impl Trainer {
         factory: &EnvFactory,
     ) -> Result<Self, SacError> {
         config.validate()?;
-        let pool = Arc::new(WorkerPool::new(threads.max(1)));
+        if !(1..=sacsim_envs::MAX_THREADS).contains(&threads) {
+            return Err(SacError::Config {
+                key: "threads".into(),
+                message: format!(
+                    "is {threads}: expected from 1 to {}",
+                    sacsim_envs::MAX_THREADS
+                ),
+            });
+        }
+        let pool = Arc::new(WorkerPool::new(threads));
         let envs = (0..config.num_envs)
             .map(|_| factory())
             .collect::<Result<Vec<_>, _>>()?;
@@ -287,12 +296,13 @@ impl Trainer {
         let (od, ad) = (venv.obs_dim(), venv.act_dim());
         config.target_entropy = TargetEntropy::Value(config.target_entropy.resolve(ad));
         let space = venv.env(0).action_space().clone();
-        venv.reset(derive_seed(config.seed, 0));
+        venv.reset(derive_seed(config.seed, 0))?;
+        let buffer = ReplayBuffer::try_new(config.buffer_size, od, ad)?;
         let agent = Agent::new(&config, od, ad, pool);
         let n = config.num_envs;
         Ok(Trainer {
             env: None,
-            buffer: ReplayBuffer::new(config.buffer_size, od, ad),
+            buffer,
             batch: Batch::new(config.batch_size, od, ad),
             agent,
             venv,
@@ -616,7 +626,7 @@ pub fn evaluate_with(
         .map(|s| s.to_string())
         .collect();
     let nt = term_names.len();
-    venv.reset(seed);
+    venv.reset(seed)?;
     let mut done = vec![false; n];
     let mut returns = vec![0.0; n];
     let mut lengths = vec![0usize; n];

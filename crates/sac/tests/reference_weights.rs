@@ -35,7 +35,7 @@ const CASES: &[Case] = &[
         hidden: 256,
         intervals: (1, 1),
         avx512: SAC_AVX512,
-        avx2: None,
+        avx2: Some(SAC_AVX512),
     },
     Case {
         name: "sac-v 256x256",
@@ -43,7 +43,7 @@ const CASES: &[Case] = &[
         hidden: 256,
         intervals: (1, 1),
         avx512: SAC_V_AVX512,
-        avx2: None,
+        avx2: Some(SAC_V_AVX512),
     },
     Case {
         name: "sac 128x128, actor and target every 2nd update",
@@ -51,7 +51,7 @@ const CASES: &[Case] = &[
         hidden: 128,
         intervals: (2, 2),
         avx512: SAC_128_AVX512,
-        avx2: None,
+        avx2: Some(SAC_128_AVX512),
     },
     Case {
         name: "sac-v 128x128, actor and target every 2nd update",
@@ -59,10 +59,12 @@ const CASES: &[Case] = &[
         hidden: 128,
         intervals: (2, 2),
         avx512: SAC_V_128_AVX512,
-        avx2: None,
+        avx2: Some(SAC_V_128_AVX512),
     },
 ];
 
+// On an AVX2-only machine (AMD EPYC, gemm's AVX2 kernels), recorded with 1 and 2 threads, every
+// case gives the AVX-512 hashes to the bit: these sizes' products sum in the same order on both.
 const SAC_AVX512: u64 = 0x0406_bf68_3501_798a;
 const SAC_V_AVX512: u64 = 0x2461_9672_fd92_2cc1;
 const SAC_128_AVX512: u64 = 0xa927_d001_3ede_5c59;

@@ -29,12 +29,17 @@ impl Env for Drift {
     fn reward_terms(&self) -> &'static [&'static str] {
         &["reward_dist"]
     }
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f64],
+    ) -> Result<(), sacsim_envs::EnvError> {
         if let Some(s) = seed {
             self.rng = rng_from_seed(s);
         }
         self.x = uniform(&mut self.rng, -1.0, 1.0);
         obs[0] = self.x;
+        Ok(())
     }
     fn step_into(
         &mut self,
@@ -126,7 +131,7 @@ fn a_native_env_defined_here_registers_trains_and_loads_by_id() {
     let mut params = sacsim_envs::EnvParams::new();
     params.insert("gain".into(), toml::Value::Float(0.5));
     let mut env = sacsim_envs::make("drift", &params).unwrap();
-    env.reset(Some(3));
+    env.reset(Some(3)).unwrap();
     let t = env.step(&[1.0]).unwrap();
     assert!(t.info.success.is_some());
     params.insert("speed".into(), toml::Value::Float(1.0));

@@ -358,9 +358,14 @@ impl Env for Terminating {
     fn reward_terms(&self) -> &'static [&'static str] {
         &["reward_alive"]
     }
-    fn reset_into(&mut self, _seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(
+        &mut self,
+        _seed: Option<u64>,
+        obs: &mut [f64],
+    ) -> Result<(), sacsim_envs::EnvError> {
         self.t = 0;
         obs[0] = 0.0;
+        Ok(())
     }
     fn step_into(
         &mut self,
@@ -633,8 +638,13 @@ fn target_entropy_defaults_to_minus_the_action_dimension() {
         fn reward_terms(&self) -> &'static [&'static str] {
             &["reward"]
         }
-        fn reset_into(&mut self, _seed: Option<u64>, obs: &mut [f64]) {
+        fn reset_into(
+            &mut self,
+            _seed: Option<u64>,
+            obs: &mut [f64],
+        ) -> Result<(), sacsim_envs::EnvError> {
             obs.fill(0.0);
+            Ok(())
         }
         fn step_into(
             &mut self,

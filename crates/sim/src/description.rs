@@ -327,6 +327,16 @@ fn line_of(text: &str, pos: usize) -> usize {
 }
 
 /// Numeric attributes urdf-rs reads, with how many numbers each holds.
+/// The largest magnitude any number of a robot file may have. rapier integrates in f32, whose
+/// range ends near 3.4e38; a bound of 1e12 keeps products of two file numbers (a stiffness times
+/// a limit, an effort over a gear) inside it, while no real robot has a mass, limit or effort
+/// near it.
+pub const MAX_MAGNITUDE: f64 = 1e12;
+
+/// The smallest magnitude of a `<mechanicalReduction>`: the action is scaled by the effort over
+/// the gear, so a gear of 0 (or a subnormal one) would make it infinite.
+pub const MIN_GEAR: f64 = 1e-6;
+
 const NUMERIC_ATTRIBUTES: &[(&str, usize)] = &[
     ("xyz", 3),
     ("rpy", 3),
@@ -505,6 +515,15 @@ fn parse_number(text: &str, path: &Path, element: &str, attr: &str) -> Result<f6
             value: text.to_string(),
         });
     }
+    if value.abs() > MAX_MAGNITUDE {
+        return Err(UrdfError::Invalid {
+            path: path.to_path_buf(),
+            element: element.to_string(),
+            message: format!(
+                "'{attr}' is {value:e}: expected a magnitude of at most {MAX_MAGNITUDE:e} (the physics integrates in f32)"
+            ),
+        });
+    }
     Ok(value)
 }
 
@@ -538,9 +557,9 @@ fn parse_soft_limit(e: &BytesStart, path: &Path, context: &str) -> Result<SoftLi
         (soft.dmin, soft.dmax, soft.width, soft.midpoint, soft.power) =
             (v[0], v[1], v[2], v[3], v[4]);
     }
-    if !(soft.timeconst > 0.0 && soft.dampratio > 0.0) {
+    if !(soft.timeconst >= 1e-6 && soft.dampratio >= 1e-6) {
         return Err(bad(format!(
-            "solref is {} {}: expected a time constant > 0 and a damping ratio > 0",
+            "solref is {} {}: expected a time constant >= 1e-6 s and a damping ratio >= 1e-6 (the limit's stiffness grows as 1 / timeconst^2)",
             soft.timeconst, soft.dampratio
         )));
     }
@@ -652,6 +671,20 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                             value,
                         });
                     }
+                    if NUMERIC_ATTRIBUTES.iter().any(|(k, _)| *k == key)
+                        && let Some(big) = value
+                            .split_whitespace()
+                            .filter_map(|t| t.parse::<f64>().ok())
+                            .find(|v| v.abs() > MAX_MAGNITUDE)
+                    {
+                        return Err(UrdfError::Invalid {
+                            path: path.to_path_buf(),
+                            element: format!("<{context}>"),
+                            message: format!(
+                                "'{key}' holds {big:e}: expected a magnitude of at most {MAX_MAGNITUDE:e} (the physics integrates in f32); leave a limit out for an unlimited joint"
+                            ),
+                        });
+                    }
                 }
                 let depth = stack.len();
                 let in_transmission = tags.get(1).is_some_and(|s| s == "transmission");
@@ -737,6 +770,15 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                 let context = element_context(&stack, "");
                 let context = context.trim_end_matches("> <");
                 match raw.trim().parse::<f64>() {
+                    Ok(g) if g.is_finite() && !(MIN_GEAR..=MAX_MAGNITUDE).contains(&g.abs()) => {
+                        return Err(UrdfError::Invalid {
+                            path: path.to_path_buf(),
+                            element: format!("<{context}>"),
+                            message: format!(
+                                "the gear is {g:e}: expected a magnitude from {MIN_GEAR:e} to {MAX_MAGNITUDE:e} (the action is scaled by effort / gear)"
+                            ),
+                        });
+                    }
                     Ok(g) if g.is_finite() => transmission_gear = Some(g),
                     _ => {
                         // Bullet and MuJoCo ignore transmissions: warn and keep a gear of 1.
@@ -798,6 +840,8 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
 pub fn resolve_resource(filename: &str, base_dir: &Path) -> PathBuf {
     if let Some(rest) = filename.strip_prefix("package://") {
         let (package, inner) = rest.split_once('/').unwrap_or((rest, ""));
+        let inner = inside_package(inner);
+        let inner = inner.as_path();
         let mut candidates: Vec<PathBuf> = Vec::new();
         for var in ["SACSIM_PACKAGE_PATH", "ROS_PACKAGE_PATH"] {
             if let Some(paths) = std::env::var_os(var) {
@@ -824,6 +868,47 @@ pub fn resolve_resource(filename: &str, base_dir: &Path) -> PathBuf {
     } else {
         base_dir.join(p)
     }
+}
+
+/// `inner`, the part of a `package://NAME/...` URI after the package, made relative and kept
+/// inside the package: a leading `/` is dropped and a `..` never climbs above the package's
+/// folder (`package://p/../../x` is `p/x`), so a robot file cannot name a file anywhere.
+fn inside_package(inner: &str) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in Path::new(inner).components() {
+        match c {
+            std::path::Component::Normal(n) => out.push(n),
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Whether a `package://` URI tries to leave its package (an absolute path or a `..` that
+/// climbs above it); [`resolve_resource`] keeps it inside, and the loader warns.
+pub fn leaves_package(filename: &str) -> bool {
+    let Some(rest) = filename.strip_prefix("package://") else {
+        return false;
+    };
+    let inner = rest.split_once('/').map_or("", |(_, i)| i);
+    let mut depth = 0i64;
+    for c in Path::new(inner).components() {
+        match c {
+            std::path::Component::Normal(_) => depth += 1,
+            std::path::Component::ParentDir => {
+                depth -= 1;
+                if depth < 0 {
+                    return true;
+                }
+            }
+            std::path::Component::RootDir | std::path::Component::Prefix(_) => return true,
+            std::path::Component::CurDir => {}
+        }
+    }
+    false
 }
 
 fn build(
@@ -930,6 +1015,26 @@ fn build(
         if m < 0.0 {
             return Err(invalid(element, format!("mass is {m}: expected >= 0")));
         }
+        let i = &l.inertial.inertia;
+        if let Some((what, v)) = [
+            ("mass", m),
+            ("ixx", i.ixx),
+            ("ixy", i.ixy),
+            ("ixz", i.ixz),
+            ("iyy", i.iyy),
+            ("iyz", i.iyz),
+            ("izz", i.izz),
+        ]
+        .into_iter()
+        .find(|(_, v)| v.abs() > MAX_MAGNITUDE)
+        {
+            return Err(invalid(
+                element,
+                format!(
+                    "{what} is {v:e}: expected a magnitude of at most {MAX_MAGNITUDE:e} (the physics integrates in f32)"
+                ),
+            ));
+        }
         let mut visuals = Vec::new();
         for v in &l.visual {
             let geometry = match &v.geometry {
@@ -943,10 +1048,19 @@ fn build(
                     length: *length,
                 },
                 urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius: *radius },
-                urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
-                    path: resolve_resource(filename, base_dir),
-                    scale: scale.map_or([1.0; 3], |s| s.0),
-                },
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    if leaves_package(filename) {
+                        warnings.push(format!(
+                            "link '{}': mesh '{filename}' leaves its package: read inside the package as '{}'",
+                            l.name,
+                            resolve_resource(filename, base_dir).display()
+                        ));
+                    }
+                    Geometry::Mesh {
+                        path: resolve_resource(filename, base_dir),
+                        scale: scale.map_or([1.0; 3], |s| s.0),
+                    }
+                }
             };
             if let Geometry::Mesh { path: mesh, .. } = &geometry
                 && !mesh.is_file()

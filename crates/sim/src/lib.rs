@@ -39,8 +39,8 @@ mod error;
 mod simulation;
 
 pub use description::{
-    Geometry, JointInfo, JointKind, LinkInfo, RobotDescription, SoftLimit, Transform, Visual,
-    resolve_resource,
+    Geometry, JointInfo, JointKind, LinkInfo, MAX_MAGNITUDE, MIN_GEAR, RobotDescription, SoftLimit,
+    Transform, Visual, leaves_package, resolve_resource,
 };
 pub use error::{SimError, UrdfError};
 pub use simulation::{Engine, PositionServo, SimParameters, Simulation};

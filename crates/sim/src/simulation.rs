@@ -495,6 +495,45 @@ impl Simulation {
         Ok(())
     }
 
+    /// Replaces a rapier world whose state went non-finite (NaN cannot be displaced back, and
+    /// rapier keeps such bodies asleep) with a new one built from the same description and
+    /// parameters, keeping every joint's motor (servo gains and targets) and the time.
+    fn rebuild_world(&mut self) {
+        let Ok(mut fresh) = Simulation::new(self.description.clone(), self.params) else {
+            // The same description and parameters built this simulation: not reachable.
+            return;
+        };
+        if let (Some(old), Some(new)) = (self.multibody, fresh.multibody) {
+            let motors: Vec<GenericJoint> = {
+                let (mb, _) = self
+                    .world
+                    .multibody_joints
+                    .get(old)
+                    .expect("multibody exists");
+                self.slots
+                    .iter()
+                    .map(|s| mb.link(s.link).expect("link of this multibody").joint.data)
+                    .collect()
+            };
+            let (mb, _) = fresh
+                .world
+                .multibody_joints
+                .get_mut(new)
+                .expect("multibody exists");
+            for (slot, (data, old_slot)) in
+                fresh.slots.iter_mut().zip(motors.iter().zip(&self.slots))
+            {
+                mb.link_mut(slot.link)
+                    .expect("link of this multibody")
+                    .joint
+                    .data = *data;
+                slot.motor = old_slot.motor;
+            }
+        }
+        fresh.time = self.time;
+        *self = fresh;
+    }
+
     /// Sets joint positions and velocities directly and updates every link pose.
     pub fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<(), SimError> {
         self.check("q", q)?;
@@ -504,6 +543,9 @@ impl Simulation {
             c.qd.copy_from_slice(qd);
             c.refresh();
             return Ok(());
+        }
+        if !(self.q().iter().chain(&self.qd()).all(|v| v.is_finite())) {
+            self.rebuild_world();
         }
         let Some(h) = self.multibody else {
             return Ok(());

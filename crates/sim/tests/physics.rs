@@ -570,3 +570,44 @@ fn both_engines_give_the_same_link_poses() {
         }
     }
 }
+
+/// A rapier state that became non-finite (a huge but finite control overflows f32) is reset
+/// by writing coordinates, not by displacing the NaN ones: the reset state is exactly the
+/// requested one and the next steps are finite again, the same as on a fresh world.
+#[test]
+fn a_reset_writes_coordinates_even_after_the_state_went_non_finite() {
+    let path = asset("arm7.urdf");
+    let mut sim = Simulation::from_file(&path, SimParameters::default()).unwrap();
+    let dof = sim.dof();
+    // Finite in f64, past f32's range once integrated: the coordinates overflow to inf/NaN.
+    let huge = vec![3e38; dof];
+    sim.set_state(&vec![0.0; dof], &huge).unwrap();
+    for _ in 0..100 {
+        sim.step(&huge).unwrap();
+        if sim.q().iter().chain(&sim.qd()).any(|v| !v.is_finite()) {
+            break;
+        }
+    }
+    assert!(
+        sim.q().iter().chain(&sim.qd()).any(|v| !v.is_finite()),
+        "the test needs a state that went non-finite: {:?}",
+        sim.q()
+    );
+    let q0: Vec<f64> = (0..dof).map(|i| 0.1 * i as f64 - 0.2).collect();
+    let zeros = vec![0.0; dof];
+    sim.set_state(&q0, &zeros).unwrap();
+    let mut fresh = Simulation::from_file(&path, SimParameters::default()).unwrap();
+    fresh.set_state(&q0, &zeros).unwrap();
+    for (a, b) in sim.q().iter().zip(&q0) {
+        assert!((a - b).abs() < 1e-6, "reset to {q0:?}, reads {:?}", sim.q());
+    }
+    for _ in 0..20 {
+        sim.step(&zeros).unwrap();
+        fresh.step(&zeros).unwrap();
+    }
+    let (q, qf) = (sim.q(), fresh.q());
+    assert!(q.iter().chain(&sim.qd()).all(|v| v.is_finite()), "{q:?}");
+    // The same bits as a fresh world: the reset leaves nothing of the broken state behind.
+    assert_eq!(q, qf, "after the reset {q:?}, fresh {qf:?}");
+    assert_eq!(sim.qd(), fresh.qd());
+}

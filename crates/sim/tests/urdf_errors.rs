@@ -174,7 +174,7 @@ fn bad_soft_limits_are_refused_with_their_element() {
         ),
         (
             robot("revolute", limit, r#"<sacsim:soft_limit solref="-0.02 1"/>"#),
-            "expected a time constant > 0",
+            "expected a time constant >= 1e-6 s",
         ),
         (
             robot("revolute", limit, r#"<sacsim:soft_limit solref="0.02 x"/>"#),
@@ -421,5 +421,100 @@ fn mutated_robot_files_never_panic_and_every_refusal_says_where() {
     assert!(
         refused > 100,
         "the mutations must break most files: {refused} refused"
+    );
+}
+
+#[test]
+fn a_zero_subnormal_or_huge_gear_is_refused_with_its_line() {
+    for gear in ["0", "-0", "1e-310", "1e-7", "1e13", "-1e300"] {
+        let text = two_links(&format!(
+            r#"<joint name="j" type="continuous"><parent link="a"/><child link="b"/>
+<limit effort="5" velocity="1"/></joint>
+<transmission name="t"><type>transmission_interface/SimpleTransmission</type>
+<joint name="j"/><actuator name="m"><mechanicalReduction>{gear}</mechanicalReduction></actuator></transmission>"#
+        ));
+        let m = message(load(&text));
+        assert!(
+            m.contains("line 5") && m.contains("mechanicalReduction") && m.contains("gear"),
+            "gear {gear}: {m}"
+        );
+    }
+    // A large but sane gear (a harmonic drive's 160) and a negative one (a reversed motor) load.
+    for gear in ["160", "-2"] {
+        let text = two_links(&format!(
+            r#"<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint>
+<transmission name="t"><type>transmission_interface/SimpleTransmission</type>
+<joint name="j"/><actuator name="m"><mechanicalReduction>{gear}</mechanicalReduction></actuator></transmission>"#
+        ));
+        assert_eq!(
+            load(&text).unwrap().joints[0].gear,
+            gear.parse::<f64>().unwrap()
+        );
+    }
+}
+
+#[test]
+fn numbers_outside_the_range_the_physics_integrates_are_refused_with_their_line() {
+    let cases = [
+        r#"<limit lower="-1.7e308" upper="1.7e308" effort="1" velocity="1"/>"#,
+        r#"<limit lower="-1" upper="1e39" effort="1" velocity="1"/>"#,
+        r#"<limit lower="-1" upper="1" effort="1e300" velocity="1"/>"#,
+        r#"<origin xyz="0 0 1e20"/>"#,
+        r#"<dynamics damping="1e40"/>"#,
+    ];
+    for extra in cases {
+        let text = two_links(&format!(
+            r#"<joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+{extra}</joint>"#
+        ));
+        let m = message(load(&text));
+        assert!(
+            m.contains("line 3") && m.contains("magnitude"),
+            "{extra}: {m}"
+        );
+    }
+    let heavy = r#"<robot name="r"><link name="a"/><link name="b"><inertial><mass value="1e39"/>
+<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>"#;
+    let m = message(load(heavy));
+    assert!(m.contains("line 1") && m.contains("mass"), "{m}");
+    let armature = two_links(
+        r#"<joint name="j" type="continuous" xmlns:sacsim="urn:sacsim"><parent link="a"/><child link="b"/>
+<sacsim:armature value="1e30"/></joint>"#,
+    );
+    assert!(message(load(&armature)).contains("magnitude"));
+}
+
+#[test]
+fn package_paths_stay_inside_their_package() {
+    let base = Path::new("/opt/robots/my_arm/urdf");
+    for uri in [
+        "package://my_arm/../../etc/passwd",
+        "package://my_arm//etc/passwd",
+        "package://my_arm/meshes/../../../x.stl",
+    ] {
+        assert!(sacsim_sim::leaves_package(uri), "{uri}");
+        let p = sacsim_sim::resolve_resource(uri, base);
+        assert!(
+            p.starts_with("/opt/robots/my_arm"),
+            "{uri} resolved to {}",
+            p.display()
+        );
+    }
+    assert!(!sacsim_sim::leaves_package(
+        "package://my_arm/meshes/../meshes/link.stl"
+    ));
+    let text = two_links(
+        r#"<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint>"#,
+    )
+    .replace(
+        r#"<link name="a"/>"#,
+        r#"<link name="a"><visual><geometry><mesh filename="package://p/../../secret.stl"/></geometry></visual></link>"#,
+    );
+    let d = load(&text).unwrap();
+    assert!(
+        d.warnings.iter().any(|w| w.contains("leaves its package")),
+        "{:?}",
+        d.warnings
     );
 }

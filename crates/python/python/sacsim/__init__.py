@@ -22,10 +22,11 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from . import _sacsim
-from ._sacsim import DivergedError
+from ._sacsim import DivergedError, InternalError
 
 __all__ = [
     "DivergedError",
+    "InternalError",
     "Policy",
     "SacsimEnv",
     "SacsimVectorEnv",
@@ -157,7 +158,12 @@ class SacsimVectorEnv(VectorEnv):
         return info
 
     def step(self, actions):
-        a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        a = np.asarray(actions, dtype=np.float64)
+        want = (self.num_envs,) + self.single_action_space.shape
+        if a.shape != want:
+            # As Gymnasium's vector envs: a flat or transposed array would scramble the copies.
+            raise ValueError(f"actions have shape {a.shape}: expected {want} (num_envs, act_dim)")
+        a = np.ascontiguousarray(a)
         obs, rewards, terminated, truncated, final_obs, success, terms = self._raw.step(a)
         ended = terminated | truncated
         infos = self._infos(terms, success, ~ended)

@@ -48,7 +48,11 @@ impl Env for PointEnv {
     fn reward_terms(&self) -> &'static [&'static str] {
         &["reward_dist"]
     }
-    fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+    fn reset_into(
+        &mut self,
+        seed: Option<u64>,
+        obs: &mut [f64],
+    ) -> Result<(), sacsim_envs::EnvError> {
         if let Some(s) = seed {
             self.rng = rng_from_seed(s);
         }
@@ -57,6 +61,7 @@ impl Env for PointEnv {
             self.goal[k] = uniform(&mut self.rng, -1.0, 1.0);
         }
         self.observe(obs);
+        Ok(())
     }
     fn step_into(
         &mut self,
