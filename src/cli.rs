@@ -94,6 +94,10 @@ pub struct TrainArgs {
     /// Start afresh in an existing sacsim run folder given by --out, deleting what it held.
     #[arg(long)]
     pub force: bool,
+    /// With --resume: continue although the env's parameters, spec file or robot file changed
+    /// since the run started (refused otherwise, saying what changed).
+    #[arg(long, requires = "resume")]
+    pub allow_env_change: bool,
     /// Print neither a progress bar nor log lines (errors and the final summary only).
     #[arg(long)]
     pub quiet: bool,
@@ -109,6 +113,10 @@ pub struct EvalArgs {
     /// Episodes to run.
     #[arg(long, default_value_t = 10)]
     pub episodes: usize,
+    /// Evaluate on the env as the current files define it, instead of the copy saved with the
+    /// run (the default for env spec files).
+    #[arg(long)]
+    pub current_env: bool,
     /// Evaluate the checkpoint saved at this step [default: the newest].
     #[arg(long)]
     pub checkpoint: Option<u64>,
@@ -136,6 +144,9 @@ pub struct ReplayArgs {
     /// Stream to a running viewer at this gRPC address, e.g. rerun+http://127.0.0.1:9876/proxy.
     #[arg(long, value_name = "ADDR", conflicts_with = "out")]
     pub connect: Option<String>,
+    /// Replay on the env as the current files define it, instead of the copy saved with the run.
+    #[arg(long)]
+    pub current_env: bool,
     /// Use the checkpoint saved at this step [default: the newest].
     #[arg(long)]
     pub checkpoint: Option<u64>,

@@ -18,8 +18,15 @@ pub fn pick_checkpoint(run: &Path, step: Option<u64>) -> Result<PathBuf> {
     Ok(ck.path)
 }
 
-/// Loads a run's policy (on its own, without a trainer) and its environment.
-pub fn load_policy(run: &Path, checkpoint: Option<u64>) -> Result<(Policy, sacsim_envs::EnvSpec)> {
+/// Loads a run's policy (on its own, without a trainer) and the env it trained on: by default
+/// the copy of its spec and robot files saved with the run (an env spec file's), or the current
+/// build's native env, which is refused if its record changed; with `current_env`, the env as
+/// the current files define it, with a warning for what changed.
+pub fn load_policy(
+    run: &Path,
+    checkpoint: Option<u64>,
+    current_env: bool,
+) -> Result<(Policy, sacsim_envs::EnvSpec)> {
     let ck = pick_checkpoint(run, checkpoint)?;
     let policy = Policy::load_checkpoint(&ck)
         .with_context(|| format!("{}: cannot load the checkpoint", run.display()))?;
@@ -27,9 +34,42 @@ pub fn load_policy(run: &Path, checkpoint: Option<u64>) -> Result<(Policy, sacsi
         Some(e) => e.clone(),
         None => run_dir::read_config(run)?.env,
     };
-    let spec = env
-        .spec()
-        .with_context(|| format!("{}: cannot build the run's environment", run.display()))?;
+    let saved = run_dir::read_env_record(run)?;
+    let from_copy = match (&saved, current_env) {
+        (Some(s), false) => s.spec(&env.params)?,
+        _ => None,
+    };
+    let spec = match from_copy {
+        Some(spec) => {
+            eprintln!(
+                "note: on the env saved with the run ({}); --current-env uses the current files",
+                run.join(run_dir::ENV_DIR).display()
+            );
+            spec
+        }
+        None => {
+            let spec = env.spec().with_context(|| {
+                format!("{}: cannot build the run's environment", run.display())
+            })?;
+            if let Some(s) = &saved {
+                let changes = s.record.differences(&sacsim_envs::EnvRecord::of(&spec));
+                if !changes.is_empty() && !current_env {
+                    bail!(
+                        "{}: the env changed since the run was trained: {}; pass --current-env to use it anyway",
+                        run.display(),
+                        changes.join("; ")
+                    );
+                }
+                if !changes.is_empty() {
+                    eprintln!(
+                        "warning: the env changed since the run was trained: {}",
+                        changes.join("; ")
+                    );
+                }
+            }
+            spec
+        }
+    };
     policy.check_fits(&spec)?;
     Ok((policy, spec))
 }
@@ -40,11 +80,12 @@ pub fn evaluate_run(
     checkpoint: Option<u64>,
     episodes: usize,
     seed: u64,
+    current_env: bool,
 ) -> Result<EvalResult> {
     if episodes == 0 {
         bail!("--episodes 0: expected at least 1");
     }
-    let (mut policy, spec) = load_policy(run, checkpoint)?;
+    let (mut policy, spec) = load_policy(run, checkpoint, current_env)?;
     let mut venv = spec.make_vec(episodes, 2)?;
     let (low, high) = {
         let (l, h) = policy.action_bounds();
@@ -64,7 +105,13 @@ pub fn evaluate_run(
 }
 
 pub fn run(args: EvalArgs) -> Result<i32> {
-    let r = evaluate_run(&args.run_dir, args.checkpoint, args.episodes, args.seed)?;
+    let r = evaluate_run(
+        &args.run_dir,
+        args.checkpoint,
+        args.episodes,
+        args.seed,
+        args.current_env,
+    )?;
     let min = r.returns.iter().copied().fold(f64::INFINITY, f64::min);
     let max = r.returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let dist = r.term_mean("reward_dist");

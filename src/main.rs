@@ -19,6 +19,12 @@ use clap::Parser;
 pub const EXIT_INTERRUPTED: i32 = 130;
 
 fn main() {
+    // Rust ignores SIGPIPE, so printing to a closed pipe (`sacsim eval RUN | head -1`) would
+    // panic; with the default action the process ends quietly, as every Unix tool does.
+    // SAFETY: called first, before any thread exists; SIG_DFL is a valid disposition.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args = cli::Cli::parse();
     let result = match args.command {
         cli::Command::Train(a) => train::run(a),

@@ -255,7 +255,7 @@ pub fn run(args: ReplayArgs) -> Result<i32> {
     if args.episodes == 0 {
         bail!("--episodes 0: expected at least 1");
     }
-    let (mut policy, spec) = load_policy(&args.run_dir, args.checkpoint)?;
+    let (mut policy, spec) = load_policy(&args.run_dir, args.checkpoint, args.current_env)?;
     let ck = policy.checkpoint_path().to_path_buf();
     let mut env = spec.make()?;
     // The env names its action dimensions (an arm: its actuated joints in action order).

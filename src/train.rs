@@ -1,23 +1,21 @@
 //! `sacsim train`.
 
 use std::ops::ControlFlow;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use sacsim_envs::EnvConfig;
 use sacsim_sac::{
-    Callback, EvalResult, LogRow, RunConfig, SacConfig, SacError, Trainer, Variant,
+    EvalResult, LogRow, Run, RunConfig, RunEnd, RunHooks, RunStart, SacConfig, SacError, Variant,
     latest_checkpoint,
 };
 
 use crate::cli::{TrainArgs, VariantName};
 use crate::plots;
 use crate::progress::Progress;
-use crate::run_dir::{
-    self, ACTIONS, ActionHistograms, CONFIG, Csv, EVALS, EVALS_HEADER, METRICS, METRICS_HEADER,
-};
+use crate::run_dir::{self, CONFIG, METRICS};
 
 /// An env spec file given on the command line, made absolute so the run folder works from any
 /// directory.
@@ -169,18 +167,15 @@ pub fn resolve_config(args: &TrainArgs) -> Result<RunConfig> {
     Ok(config)
 }
 
-struct TrainCallback {
+/// What the command line adds to a run: progress, Rerun streaming, Ctrl-C, plots.
+struct CliHooks {
     progress: Progress,
-    metrics: Csv,
-    evals: Csv,
-    actions: ActionHistograms,
     total: u64,
     interrupted: Arc<AtomicBool>,
     rerun: Option<rerun::RecordingStream>,
-    write_error: Option<anyhow::Error>,
 }
 
-impl TrainCallback {
+impl CliHooks {
     fn stream(&self, step: u64, values: &[(&str, f64)]) {
         if let Some(rec) = &self.rerun {
             rec.set_time_sequence("step", step as i64);
@@ -193,16 +188,8 @@ impl TrainCallback {
     }
 }
 
-impl Callback for TrainCallback {
-    fn on_actions(&mut self, step: u64, actions: &[f64]) {
-        self.actions.record(step, actions);
-    }
-
+impl RunHooks for CliHooks {
     fn on_log(&mut self, row: &LogRow) -> ControlFlow<()> {
-        if let Err(e) = self.metrics.row(&run_dir::metrics_line(row)) {
-            self.write_error = Some(e.into());
-            return ControlFlow::Break(());
-        }
         self.progress.log(row, self.total);
         self.stream(
             row.step,
@@ -221,10 +208,6 @@ impl Callback for TrainCallback {
     }
 
     fn on_eval(&mut self, r: &EvalResult) -> ControlFlow<()> {
-        if let Err(e) = self.evals.row(&run_dir::eval_line(r)) {
-            self.write_error = Some(e.into());
-            return ControlFlow::Break(());
-        }
         self.progress.eval(r);
         self.stream(r.step, &[("eval/episode_return", r.mean())]);
         ControlFlow::Continue(())
@@ -232,6 +215,10 @@ impl Callback for TrainCallback {
 
     fn should_stop(&mut self) -> bool {
         self.interrupted.load(Ordering::Relaxed)
+    }
+
+    fn after_save(&mut self, dir: &Path) -> Result<(), SacError> {
+        plots::write_all(dir).map_err(|e| SacError::RunFolder(format!("{e:#}")))
     }
 }
 
@@ -247,13 +234,6 @@ fn install_ctrl_c() -> Arc<AtomicBool> {
     flag
 }
 
-fn save(trainer: &Trainer, dir: &Path, cb: &TrainCallback) -> Result<PathBuf> {
-    let ck = trainer.save_checkpoint(dir)?;
-    cb.actions.save(&dir.join(ACTIONS))?;
-    plots::write_all(dir)?;
-    Ok(ck)
-}
-
 pub fn run(args: TrainArgs) -> Result<i32> {
     if !(1..=sacsim_envs::MAX_THREADS).contains(&args.threads) {
         bail!(
@@ -262,71 +242,38 @@ pub fn run(args: TrainArgs) -> Result<i32> {
             sacsim_envs::MAX_THREADS
         );
     }
-    let (mut trainer, dir, resumed_at) = if let Some(dir) = &args.resume {
-        let on_disk = run_dir::read_config(dir)?;
-        let ck = latest_checkpoint(dir).with_context(|| {
-            format!(
-                "--resume {}: the run has no complete checkpoint to continue from",
-                dir.display()
-            )
-        })?;
-        let mut t = Trainer::load_checkpoint(&ck.path, args.threads, None)
-            .with_context(|| format!("--resume {}", dir.display()))?;
-        if t.env_config().is_some_and(|e| e.id != on_disk.env.id) {
-            bail!(
-                "--resume {}: config.toml and the checkpoint disagree on the env",
-                dir.display()
-            );
+    let start = match &args.resume {
+        Some(dir) => RunStart::Resume {
+            dir: dir.clone(),
+            steps: args.steps,
+            allow_env_change: args.allow_env_change,
+        },
+        None => {
+            let config = resolve_config(&args)?;
+            let dir = args
+                .out
+                .clone()
+                .unwrap_or_else(|| run_dir::default_run_dir(&config));
+            RunStart::New {
+                config: Box::new(config),
+                dir,
+                force: args.force,
+            }
         }
-        if !run_dir::is_run_dir(dir) {
-            // A run folder of the first release, from before the marker: it has a loadable
-            // checkpoint, so it is a run.
-            run_dir::write_marker(dir)?;
-        }
-        if let Some(s) = args.steps {
-            t.set_total_steps(s);
-            let run = t.run_config().unwrap_or(RunConfig {
-                env: on_disk.env.clone(),
-                sac: t.config().clone(),
-            });
-            run_dir::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())?;
-        }
-        (t, dir.clone(), Some(ck.step))
-    } else {
-        let config = resolve_config(&args)?;
-        let dir = args
-            .out
-            .clone()
-            .unwrap_or_else(|| run_dir::default_run_dir(&config));
-        let t = Trainer::new(config.clone(), args.threads)?;
-        run_dir::create(&dir, args.force)?;
-        let run = RunConfig {
-            env: config.env,
-            sac: t.config().clone(),
-        };
-        run_dir::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())?;
-        (t, dir, None)
     };
-    let config = trainer.config().clone();
-    if trainer.finished() {
+    let mut run = Run::start(start, args.threads)?;
+    for note in &run.notes {
+        eprintln!("note: {note}");
+    }
+    let dir = run.dir.clone();
+    let config = run.trainer.config().clone();
+    if run.trainer.finished() {
         println!(
             "{}: already trained for {} steps; pass --steps to train longer",
             dir.display(),
-            trainer.env_steps()
+            run.trainer.env_steps()
         );
         return Ok(0);
-    }
-    let (low, high) = trainer.action_bounds();
-    let saved = match resumed_at {
-        Some(_) => ActionHistograms::load(&dir.join(ACTIONS))?.filter(|h| h.low.len() == low.len()),
-        None => None,
-    };
-    let mut actions = saved.unwrap_or_else(|| ActionHistograms::new(low, high, config.total_steps));
-    let late_from = config.total_steps - config.total_steps / 10;
-    if actions.late_from != late_from {
-        // The budget changed on resume: the "late" window moves to the new last tenth.
-        actions.late_from = late_from;
-        actions.late.iter_mut().for_each(|h| h.fill(0));
     }
     let rerun = match &args.rerun {
         Some(path) => Some(
@@ -338,26 +285,22 @@ pub fn run(args: TrainArgs) -> Result<i32> {
         ),
         None => None,
     };
-    let mut cb = TrainCallback {
-        progress: Progress::new(args.quiet, config.total_steps, trainer.env_steps()),
-        metrics: Csv::open(&dir.join(METRICS), METRICS_HEADER, resumed_at)?,
-        evals: Csv::open(&dir.join(EVALS), EVALS_HEADER, resumed_at)?,
-        actions,
+    let mut hooks = CliHooks {
+        progress: Progress::new(args.quiet, config.total_steps, run.trainer.env_steps()),
         total: config.total_steps,
         interrupted: install_ctrl_c(),
         rerun,
-        write_error: None,
     };
     if !args.quiet {
-        let what = match resumed_at {
+        let what = match run.resumed_at {
             Some(s) => format!("resuming {} from step {s}", dir.display()),
             None => format!(
                 "training {} into {}",
-                trainer.env_config().map_or("?", |e| e.id.as_str()),
+                run.trainer.env_config().map_or("?", |e| e.id.as_str()),
                 dir.display()
             ),
         };
-        cb.progress.println(&format!(
+        hooks.progress.println(&format!(
             "{what}: {} {} steps, seed {}, {} env copies, {} threads (config: {})",
             config.variant.name(),
             config.total_steps,
@@ -367,52 +310,38 @@ pub fn run(args: TrainArgs) -> Result<i32> {
             dir.join(CONFIG).display()
         ));
     }
-    let every = config.checkpoint_interval;
-    loop {
-        let steps = trainer.env_steps();
-        let next = steps
-            .checked_div(every)
-            .map_or(config.total_steps, |k| (k + 1) * every);
-        let stopped = match trainer.run(next, &mut cb) {
-            Ok(s) => s,
-            Err(e @ SacError::Diverged { .. }) => {
-                cb.progress.finish();
-                let _ = plots::write_all(&dir);
-                let last = latest_checkpoint(&dir)
-                    .map_or("none".to_string(), |c| c.path.display().to_string());
-                return Err(anyhow::Error::new(e).context(format!(
-                    "{}: training stopped; last good checkpoint: {last}",
-                    dir.display()
-                )));
-            }
-            Err(e) => return Err(e.into()),
-        };
-        if let Some(e) = cb.write_error.take() {
-            return Err(e.context(format!("{}: cannot write metrics", dir.display())));
-        }
-        let ck = save(&trainer, &dir, &cb)?;
-        if stopped {
-            cb.progress.finish();
+    match run.train(&mut hooks) {
+        Ok(RunEnd::Finished) => {}
+        Ok(RunEnd::Stopped { checkpoint }) => {
+            hooks.progress.finish();
             eprintln!(
                 "interrupted at step {}: checkpoint saved to {}; continue with: sacsim train --resume {}",
-                trainer.env_steps(),
-                ck.display(),
+                run.trainer.env_steps(),
+                checkpoint.display(),
                 dir.display()
             );
             return Ok(crate::EXIT_INTERRUPTED);
         }
-        if trainer.finished() {
-            break;
+        Err(e @ SacError::Diverged { .. }) => {
+            hooks.progress.finish();
+            let _ = plots::write_all(&dir);
+            let last = latest_checkpoint(&dir)
+                .map_or("none".to_string(), |c| c.path.display().to_string());
+            return Err(anyhow::Error::new(e).context(format!(
+                "{}: training stopped; last good checkpoint: {last}",
+                dir.display()
+            )));
         }
+        Err(e) => return Err(e.into()),
     }
-    cb.progress.finish();
-    if let Some(rec) = &cb.rerun {
+    hooks.progress.finish();
+    if let Some(rec) = &hooks.rerun {
         let _ = rec.flush_blocking();
     }
-    let eval = trainer.evaluate(config.eval_episodes.max(1))?;
+    let eval = run.evaluate(config.eval_episodes)?;
     println!(
         "done: {} steps in {}; final deterministic eval {:.1} +- {:.1} over {} episodes",
-        trainer.env_steps(),
+        run.trainer.env_steps(),
         dir.display(),
         eval.mean(),
         eval.std(),

@@ -10,7 +10,13 @@ use std::process::Command;
 use util::repo;
 
 /// What the suite needs from PyPI.
-const PYTHON_DEPS: &[&str] = &["maturin>=1.5,<2", "pytest", "gymnasium==1.4.0", "numpy"];
+const PYTHON_DEPS: &[&str] = &[
+    "maturin>=1.5,<2",
+    "pytest",
+    "gymnasium==1.4.0",
+    "numpy",
+    "hypothesis",
+];
 
 fn step(cmd: &mut Command, what: &str) {
     let out = cmd.output().unwrap_or_else(|e| {

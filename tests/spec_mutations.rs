@@ -189,15 +189,13 @@ fn optional(key: &str) -> bool {
     !matches!(key, "id" | "urdf" | "end_effector")
 }
 
-#[test]
-fn no_mutated_spec_file_panics_or_hangs_and_every_refusal_names_file_and_key() {
-    let tmp = TempDir::new("spec-mutations");
-    let urdf: PathBuf = repo().join("assets/urdf/planar3.urdf");
+/// Runs every mutant through `envs`, and the accepted ones through a 200-step train and an
+/// eval: returns the problems found and how many were refused and trained.
+fn check(tmp: &TempDir, all: &[Mutant]) -> (Vec<String>, usize, usize) {
     let envs_dir = tmp.path().join("envs");
     let limit = Duration::from_secs(60);
     let mut problems = Vec::new();
     let (mut refused, mut trained) = (0, 0);
-    let all = mutants(&urdf);
     for (n, m) in all.iter().enumerate() {
         let _ = std::fs::remove_dir_all(&envs_dir);
         std::fs::create_dir_all(&envs_dir).unwrap();
@@ -273,6 +271,9 @@ fn no_mutated_spec_file_panics_or_hangs_and_every_refusal_names_file_and_key() {
             Some((_, _, e)) if e.contains("panicked") => {
                 problems.push(format!("{}: train panicked: {e}", m.name))
             }
+            // A value inside its range can still make the integration diverge: that is a
+            // refusal too, and it must name the file.
+            Some((false, _, e)) if e.contains(&file_name) && e.contains("diverged") => {}
             Some((false, _, e)) => problems.push(format!("{}: train failed: {e}", m.name)),
             Some((true, _, _)) => {
                 match run_limited(tmp.path(), &["eval", &out, "--episodes", "1"], limit) {
@@ -286,6 +287,10 @@ fn no_mutated_spec_file_panics_or_hangs_and_every_refusal_names_file_and_key() {
         }
         let _ = std::fs::remove_dir_all(tmp.path().join(&out));
     }
+    (problems, refused, trained)
+}
+
+fn assert_clean(problems: &[String], all: &[Mutant]) {
     assert!(
         problems.is_empty(),
         "{} of {} mutants:\n{}",
@@ -293,9 +298,64 @@ fn no_mutated_spec_file_panics_or_hangs_and_every_refusal_names_file_and_key() {
         all.len(),
         problems.join("\n")
     );
+}
+
+#[test]
+fn no_mutated_spec_file_panics_or_hangs_and_every_refusal_names_file_and_key() {
+    let tmp = TempDir::new("spec-mutations");
+    let all = mutants(&repo().join("assets/urdf/planar3.urdf"));
+    let (problems, refused, trained) = check(&tmp, &all);
+    assert_clean(&problems, &all);
     // The test means something only if it both refuses and trains.
     assert!(
         refused > 100 && trained > 10,
+        "refused {refused}, trained {trained}"
+    );
+}
+
+/// The servoed arm: its gains, per joint or one for all, through the same checks.
+#[test]
+fn no_mutated_servo_gain_panics_or_hangs() {
+    let tmp = TempDir::new("spec-mutations-servo");
+    let urdf: PathBuf = repo().join("assets/urdf/arm7.urdf");
+    let base: Vec<(String, String)> = [
+        ("id", "\"mutant\"".to_string()),
+        ("urdf", format!("{:?}", urdf.display().to_string())),
+        ("end_effector", "\"tool\"".to_string()),
+        ("control", "\"position\"".to_string()),
+        (
+            "stiffness",
+            "[2000, 2000, 1000, 1000, 400, 200, 100]".to_string(),
+        ),
+        ("damping", "[200, 200, 80, 80, 20, 10, 5]".to_string()),
+        ("dt", "0.02".to_string()),
+        ("substeps", "2".to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let extra = [
+        "1e12",
+        "[1e12, 1, 1, 1, 1, 1, 1]",
+        "1e-12",
+        "[1, 2, 3, 4, 5, 6, 7, 8]",
+    ];
+    let mut all = Vec::new();
+    for key in ["stiffness", "damping"] {
+        for v in SCALAR_VALUES.iter().chain(ARRAY_VALUES).chain(&extra) {
+            let mut lines = base.clone();
+            lines.iter_mut().find(|(k, _)| k == key).unwrap().1 = v.to_string();
+            all.push(Mutant {
+                name: format!("{key} = {v}"),
+                key: Some(key.to_string()),
+                text: render(&lines),
+            });
+        }
+    }
+    let (problems, refused, trained) = check(&tmp, &all);
+    assert_clean(&problems, &all);
+    assert!(
+        refused > 20 && trained > 5,
         "refused {refused}, trained {trained}"
     );
 }

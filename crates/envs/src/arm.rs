@@ -196,6 +196,11 @@ impl Arm {
         &self.sim
     }
 
+    /// Whether every joint position and velocity is finite.
+    pub fn state_is_finite(&self) -> bool {
+        self.q.iter().chain(&self.qd).all(|v| v.is_finite())
+    }
+
     /// Names of the actuated joints, in action order.
     pub fn actuated_names(&self) -> Vec<String> {
         let movable: Vec<&sacsim_sim::JointInfo> =

@@ -26,6 +26,7 @@ mod pendulum;
 mod pool;
 mod reach;
 mod reacher;
+mod record;
 mod registry;
 mod rng;
 mod space;
@@ -41,9 +42,10 @@ pub use pendulum::*;
 pub use pool::{MAX_THREADS, WorkerPool};
 pub use reach::{
     ControlKind, REACH_DEFAULT_SUCCESS_THRESHOLD, Reach, ReachSpec, embedded_asset,
-    embedded_env_files, load_spec_file, parse_spec,
+    embedded_env_files, load_spec_file, load_spec_text, parse_spec,
 };
 pub use reacher::*;
+pub use record::{EnvRecord, RecordedFile, SourceFile, fnv1a64};
 pub use registry::{
     EnvConfig, EnvConstructor, EnvEntry, EnvParams, EnvSpec, ParamReader, Registration, lookup,
     make, make_vec, register, registered_ids, registrations, spec,

@@ -258,7 +258,9 @@ pub(crate) fn registration() -> crate::Registration {
             max_episode_steps: PENDULUM_MAX_EPISODE_STEPS,
             reward_threshold: Some(PENDULUM_REWARD_THRESHOLD),
             success_threshold: None,
+            physics: bound.clone(),
             params: bound,
+            sources: Vec::new(),
             preset,
             sac_v_reward_scale: 5.0,
             constructor: std::sync::Arc::new(|| {

@@ -13,7 +13,7 @@ use crate::arm::{Arm, ArmControl};
 use crate::rng::{SimRng, rng_from_seed, uniform};
 use crate::{
     BoxSpace, Env, EnvError, EnvParams, EnvSnapshot, EnvSpec, Marker, MarkerShape, Registration,
-    Scene, StepInfo, TimeLimit, validate_action,
+    Scene, SourceFile, StepInfo, TimeLimit, validate_action,
 };
 
 /// Default success distance (m), as Gymnasium-Robotics' Fetch tasks and panda-gym.
@@ -115,6 +115,8 @@ pub struct ReachSpec {
     pub preset: toml::Table,
     /// `sac-v` reward scale.
     pub sac_v_reward_scale: f64,
+    /// The spec file and the robot file, with their text as loaded.
+    pub sources: Vec<SourceFile>,
 }
 
 /// Keys a spec file may hold; every one but `id`, `summary`, `kind` and `[sac]` can also be
@@ -332,28 +334,57 @@ fn load_urdf(
     reader: &Reader,
     uri: &str,
     spec_dir: &Path,
-    embedded: bool,
-) -> Result<RobotDescription, EnvError> {
+    from: &RobotFrom,
+) -> Result<(RobotDescription, SourceFile), EnvError> {
     let path = if uri.starts_with("package://") || uri.starts_with("file://") {
         sacsim_sim::resolve_resource(uri, spec_dir)
     } else {
         normalize(spec_dir, Path::new(uri))
     };
     let to_err = |e: sacsim_sim::UrdfError| reader.bad("urdf", e.to_string());
-    if embedded && let Some(text) = path.to_str().and_then(embedded_asset) {
-        let base = path.parent().unwrap_or(Path::new("."));
-        return RobotDescription::from_str_with_base(text, &path, base).map_err(to_err);
+    let base = path.parent().unwrap_or(Path::new("."));
+    let source = |text: &str, label: String| SourceFile {
+        role: "robot".into(),
+        path: label,
+        text: text.into(),
+    };
+    match from {
+        RobotFrom::Given(file) => {
+            // A run's saved copy: its text, read as if at the path the spec names (meshes
+            // resolve from there).
+            let d =
+                RobotDescription::from_str_with_base(&file.text, &path, base).map_err(to_err)?;
+            return Ok((d, file.clone()));
+        }
+        RobotFrom::Embedded => {
+            if let Some(text) = path.to_str().and_then(embedded_asset) {
+                let d = RobotDescription::from_str_with_base(text, &path, base).map_err(to_err)?;
+                return Ok((d, source(text, format!("{} (built in)", path.display()))));
+            }
+        }
+        RobotFrom::Disk => {}
     }
-    if !path.is_file() {
-        return Err(reader.bad(
+    let text = std::fs::read_to_string(&path).map_err(|_| {
+        reader.bad(
             "urdf",
             format!(
                 "'{uri}' resolves to {}, which is not a file (paths are relative to the spec file)",
                 path.display()
             ),
-        ));
-    }
-    RobotDescription::from_file(&path).map_err(to_err)
+        )
+    })?;
+    let d = RobotDescription::from_str_with_base(&text, &path, base).map_err(to_err)?;
+    Ok((d, source(&text, path.display().to_string())))
+}
+
+/// Where a spec's robot file comes from.
+enum RobotFrom {
+    /// The file system.
+    Disk,
+    /// The compiled-in assets first (the built-in specs), then the file system.
+    Embedded,
+    /// This text (a run's saved copy).
+    Given(SourceFile),
 }
 
 /// Parses spec-file text. `source` names it in errors and resolves relative paths;
@@ -363,6 +394,20 @@ pub fn parse_spec(
     source: &Path,
     params: &EnvParams,
     embedded: bool,
+) -> Result<ReachSpec, EnvError> {
+    let from = if embedded {
+        RobotFrom::Embedded
+    } else {
+        RobotFrom::Disk
+    };
+    parse_spec_from(text, source, params, from)
+}
+
+fn parse_spec_from(
+    text: &str,
+    source: &Path,
+    params: &EnvParams,
+    robot_from: RobotFrom,
 ) -> Result<ReachSpec, EnvError> {
     let source_name = source.display().to_string();
     let mut table: toml::Table = toml::from_str(text).map_err(|e| {
@@ -420,7 +465,7 @@ pub fn parse_spec(
     }
     let spec_dir = source.parent().unwrap_or(Path::new("."));
     let urdf = r.required_string("urdf", "the robot's URDF file, relative to the spec file")?;
-    let description = load_urdf(&r, &urdf, spec_dir, embedded)?;
+    let (description, robot_file) = load_urdf(&r, &urdf, spec_dir, &robot_from)?;
     let end_effector = r.required_string("end_effector", "the name of the end-effector link")?;
     let err = |key: &str, message: String| r.bad(key, message);
     crate::arm::end_effector_index(&description, &end_effector, &err)?;
@@ -609,6 +654,14 @@ pub fn parse_spec(
         joints,
         end_effector,
         description,
+        sources: vec![
+            SourceFile {
+                role: "spec".into(),
+                path: source_name.clone(),
+                text: text.into(),
+            },
+            robot_file,
+        ],
     };
     // Build one copy now, so that every error shows at load time, and check the goal box.
     let mut probe = Reach::new(Arc::new(spec.clone()))?;
@@ -646,6 +699,56 @@ impl ReachSpec {
         q + self.description.dof() + 9
     }
 
+    /// Every resolved value that defines the task's physics (what a run records).
+    pub fn physics(&self) -> EnvParams {
+        let f = |v: f64| toml::Value::Float(v);
+        let list = |v: &[f64]| toml::Value::Array(v.iter().map(|x| f(*x)).collect());
+        let mut p = EnvParams::new();
+        p.insert(
+            "end_effector".into(),
+            toml::Value::String(self.end_effector.clone()),
+        );
+        p.insert("ee_offset".into(), list(&self.ee_offset));
+        if let Some(j) = &self.joints {
+            p.insert(
+                "joints".into(),
+                toml::Value::Array(j.iter().map(|n| toml::Value::String(n.clone())).collect()),
+            );
+        }
+        p.insert("gravity".into(), toml::Value::Boolean(self.gravity));
+        let control = match self.control {
+            ControlKind::Torque => "torque",
+            ControlKind::Position => "position",
+        };
+        p.insert("control".into(), toml::Value::String(control.into()));
+        if self.control == ControlKind::Position {
+            p.insert("stiffness".into(), list(&self.stiffness));
+            p.insert("damping".into(), list(&self.damping));
+        }
+        p.insert("dt".into(), f(self.dt));
+        p.insert(
+            "substeps".into(),
+            toml::Value::Integer(self.substeps as i64),
+        );
+        p.insert(
+            "engine".into(),
+            toml::Value::String(self.engine.as_str().into()),
+        );
+        p.insert(
+            "action_repeat".into(),
+            toml::Value::Integer(self.action_repeat as i64),
+        );
+        p.insert("success_threshold".into(), f(self.success_threshold));
+        p.insert("ctrl_weight".into(), f(self.ctrl_weight));
+        if let Some((lo, hi)) = self.goal_box {
+            p.insert("goal_box_min".into(), list(&lo));
+            p.insert("goal_box_max".into(), list(&hi));
+        }
+        p.insert("home".into(), list(&self.home));
+        p.insert("start_noise".into(), f(self.start_noise));
+        p
+    }
+
     /// Action dimension: the actuated joints.
     pub fn act_dim(&self) -> usize {
         self.joints
@@ -668,6 +771,8 @@ impl ReachSpec {
             reward_threshold: shared.reward_threshold,
             success_threshold: Some(shared.success_threshold),
             params: params.clone(),
+            physics: shared.physics(),
+            sources: shared.sources.clone(),
             preset: shared.preset.clone(),
             sac_v_reward_scale: shared.sac_v_reward_scale,
             constructor: Arc::new(move || {
@@ -676,6 +781,21 @@ impl ReachSpec {
             }),
         }
     }
+}
+
+/// Loads an env spec from its text and its robot file's (a run's saved copies), with `params`
+/// bound; `source` is the path the spec was read from when the run started (its relative paths,
+/// and the robot's meshes, resolve from there).
+pub fn load_spec_text(
+    text: &str,
+    source: &Path,
+    robot: &SourceFile,
+    params: &EnvParams,
+) -> Result<EnvSpec, EnvError> {
+    Ok(
+        parse_spec_from(text, source, params, RobotFrom::Given(robot.clone()))?
+            .into_env_spec(params),
+    )
 }
 
 /// Loads an env spec file from disk with `params` bound.
@@ -936,6 +1056,30 @@ impl Env for Reach {
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.action_space, action)?;
         self.arm.act(action, self.spec.action_repeat)?;
+        if !self.arm.state_is_finite() {
+            // The integration blew up: values that pass their own range checks can still be
+            // stiffer than the step integrates (a servo's gains against a link's inertia).
+            return Err(EnvError::BadSpec {
+                source_name: self.spec.source.clone(),
+                key: "dt".into(),
+                message: format!(
+                    "the physics diverged (a joint state became non-finite) with dt = {}, substeps = {}{}: use a smaller dt or more substeps{}",
+                    self.spec.dt,
+                    self.spec.substeps,
+                    match self.spec.control {
+                        ControlKind::Position => format!(
+                            ", stiffness = {:?}, damping = {:?}",
+                            self.spec.stiffness, self.spec.damping
+                        ),
+                        ControlKind::Torque => String::new(),
+                    },
+                    match self.spec.control {
+                        ControlKind::Position => ", or softer stiffness and damping",
+                        ControlKind::Torque => "",
+                    }
+                ),
+            });
+        }
         // One forward-kinematics read serves the reward and the observation.
         let ee = self.arm.end_effector();
         let dist = self.distance_to(ee);

@@ -337,6 +337,13 @@ impl Env for Reacher {
     ) -> Result<StepInfo, EnvError> {
         validate_action(&self.action_space, action)?;
         self.arm.act(action, 1)?;
+        if !self.arm.state_is_finite() {
+            return Err(EnvError::BadOption(format!(
+                "reacher: the physics diverged (a joint state became non-finite) with substeps = {} on {}: use more substeps",
+                self.arm.simulation().params().substeps,
+                self.arm.simulation().params().engine.as_str()
+            )));
+        }
         self.read_state();
         let d = self.distance_vector();
         let dist = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -455,7 +462,13 @@ pub(crate) fn registration() -> crate::Registration {
             max_episode_steps: REACHER_MAX_EPISODE_STEPS,
             reward_threshold: Some(REACHER_REWARD_THRESHOLD),
             success_threshold: None,
+            physics: bound.clone(),
             params: bound,
+            sources: vec![crate::SourceFile {
+                role: "robot".into(),
+                path: "assets/urdf/reacher.urdf (built in)".into(),
+                text: REACHER_URDF.into(),
+            }],
             preset,
             sac_v_reward_scale: 20.0,
             constructor: std::sync::Arc::new(move || {

@@ -45,6 +45,11 @@ pub struct EnvSpec {
     pub success_threshold: Option<f64>,
     /// The parameters it accepts, with the values bound in this spec.
     pub params: EnvParams,
+    /// Every resolved value that defines its physics and task (defaults included), as a run's
+    /// [`crate::EnvRecord`] keeps them.
+    pub physics: EnvParams,
+    /// The files it is built from (spec file, robot file), with their text as loaded.
+    pub sources: Vec<crate::SourceFile>,
     /// Hyperparameters of the environment's SAC preset, as `[sac]` keys over the defaults.
     pub preset: toml::Table,
     /// Reward scale of the `sac-v` preset (fixed temperature 1).

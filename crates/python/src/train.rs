@@ -3,31 +3,24 @@
 //! stopping with a checkpoint.
 
 use std::ops::ControlFlow;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use sacsim_sac::run_folder::{
-    self, ACTIONS, ActionHistograms, CONFIG, Csv, EVALS, EVALS_HEADER, METRICS, METRICS_HEADER,
-};
+use sacsim_sac::run_folder;
 use sacsim_sac::{
-    Callback, EvalResult, LogRow, RunConfig, SacConfig, SacError, Trainer, Variant,
-    latest_checkpoint,
+    EvalResult, LogRow, Run, RunConfig, RunEnd, RunHooks, RunStart, SacConfig, Variant,
 };
 
 use crate::{env_config, json_to_toml, sac_err};
 
-/// Writes the run folder's rows and hands each log row to the Python callback.
-struct PyCallback {
-    metrics: Csv,
-    evals: Csv,
-    actions: ActionHistograms,
+/// What Python adds to a run: its callback per log row, and Ctrl-C.
+struct PyHooks {
     callback: Option<Py<PyAny>>,
     /// A Python error raised by the callback or a signal (Ctrl-C): training stops on it.
     error: Option<PyErr>,
-    write_error: Option<SacError>,
     steps_since_signal_check: u64,
 }
 
@@ -56,16 +49,8 @@ fn row_dict<'py>(py: Python<'py>, r: &LogRow) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-impl Callback for PyCallback {
-    fn on_actions(&mut self, step: u64, actions: &[f64]) {
-        self.actions.record(step, actions);
-    }
-
+impl RunHooks for PyHooks {
     fn on_log(&mut self, row: &LogRow) -> ControlFlow<()> {
-        if let Err(e) = self.metrics.row(&run_folder::metrics_line(row)) {
-            self.write_error = Some(e);
-            return ControlFlow::Break(());
-        }
         if let Some(cb) = &self.callback {
             let result = Python::attach(|py| -> PyResult<()> {
                 cb.call1(py, (row_dict(py, row)?,))?;
@@ -75,14 +60,6 @@ impl Callback for PyCallback {
                 self.error = Some(e);
                 return ControlFlow::Break(());
             }
-        }
-        ControlFlow::Continue(())
-    }
-
-    fn on_eval(&mut self, r: &EvalResult) -> ControlFlow<()> {
-        if let Err(e) = self.evals.row(&run_folder::eval_line(r)) {
-            self.write_error = Some(e);
-            return ControlFlow::Break(());
         }
         ControlFlow::Continue(())
     }
@@ -156,7 +133,7 @@ fn resolve(
 /// Trains in `out` (a new run folder, or with `resume` an existing one from its newest
 /// checkpoint) and returns the folder and the final deterministic evaluation.
 #[pyfunction]
-#[pyo3(signature = (env_id=None, env_file=None, env_params="{}", config="{}", out=None, steps=None, seed=None, threads=1, callback=None, force=false, resume=false))]
+#[pyo3(signature = (env_id=None, env_file=None, env_params="{}", config="{}", out=None, steps=None, seed=None, threads=1, callback=None, force=false, resume=false, allow_env_change=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -171,6 +148,7 @@ pub fn train<'py>(
     callback: Option<Py<PyAny>>,
     force: bool,
     resume: bool,
+    allow_env_change: bool,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     crate::guard(move || {
         if !(1..=sacsim_envs::MAX_THREADS).contains(&threads) {
@@ -179,93 +157,44 @@ pub fn train<'py>(
                 sacsim_envs::MAX_THREADS
             )));
         }
-        let (mut trainer, dir, resumed_at) = if resume {
+        let start = if resume {
             let dir =
                 out.ok_or_else(|| PyValueError::new_err("resume needs out: the run folder"))?;
-            let on_disk = run_folder::read_config(&dir).map_err(sac_err)?;
-            let ck = latest_checkpoint(&dir).ok_or_else(|| {
-                pyo3::exceptions::PyFileNotFoundError::new_err(format!(
-                    "{}: the run has no complete checkpoint to continue from",
-                    dir.display()
-                ))
-            })?;
-            let mut t = py
-                .detach(|| Trainer::load_checkpoint(&ck.path, threads, None))
-                .map_err(sac_err)?;
-            if let Some(s) = steps {
-                t.set_total_steps(s);
-                let run = t.run_config().unwrap_or(RunConfig {
-                    env: on_disk.env.clone(),
-                    sac: t.config().clone(),
-                });
-                run_folder::write_atomic(&dir.join(CONFIG), run.to_toml().as_bytes())
-                    .map_err(sac_err)?;
+            RunStart::Resume {
+                dir,
+                steps,
+                allow_env_change,
             }
-            (t, dir, Some(ck.step))
         } else {
             let env = env_config(env_id, env_file, env_params)?;
             let sac = resolve(&env, config, seed, steps)?;
             let run = RunConfig { env, sac };
             let dir = out.unwrap_or_else(|| run_folder::default_run_dir(&run));
-            let t = py
-                .detach(|| Trainer::new(run.clone(), threads))
-                .map_err(sac_err)?;
-            run_folder::create(&dir, force).map_err(sac_err)?;
-            let resolved = RunConfig {
-                env: run.env,
-                sac: t.config().clone(),
-            };
-            run_folder::write_atomic(&dir.join(CONFIG), resolved.to_toml().as_bytes())
-                .map_err(sac_err)?;
-            (t, dir, None)
+            RunStart::New {
+                config: Box::new(run),
+                dir,
+                force,
+            }
         };
-        let total = trainer.config().total_steps;
-        let (low, high) = trainer.action_bounds();
-        let saved = match resumed_at {
-            Some(_) => ActionHistograms::load(&dir.join(ACTIONS))
-                .map_err(sac_err)?
-                .filter(|h| h.low.len() == low.len()),
-            None => None,
-        };
-        let actions = saved.unwrap_or_else(|| ActionHistograms::new(low, high, total));
-        let mut cb = PyCallback {
-            metrics: Csv::open(&dir.join(METRICS), METRICS_HEADER, resumed_at).map_err(sac_err)?,
-            evals: Csv::open(&dir.join(EVALS), EVALS_HEADER, resumed_at).map_err(sac_err)?,
-            actions,
+        let mut run = py.detach(|| Run::start(start, threads)).map_err(sac_err)?;
+        for note in &run.notes {
+            let warnings = py.import("warnings")?;
+            warnings.call_method1("warn", (note.as_str(),))?;
+        }
+        let mut hooks = PyHooks {
             callback,
             error: None,
-            write_error: None,
             steps_since_signal_check: 0,
         };
-        let every = trainer.config().checkpoint_interval;
-        let save = |trainer: &Trainer, cb: &PyCallback, dir: &Path| -> Result<PathBuf, SacError> {
-            let ck = trainer.save_checkpoint(dir)?;
-            cb.actions.save(&dir.join(ACTIONS))?;
-            Ok(ck)
-        };
-        while !trainer.finished() {
-            let steps_now = trainer.env_steps();
-            let next = steps_now
-                .checked_div(every)
-                .map_or(total, |k| ((k + 1) * every).min(total));
-            let result = py.detach(|| {
-                let r = trainer.run(next, &mut cb);
-                r.map(|stopped| (stopped, save(&trainer, &cb, &dir)))
-            });
-            let (stopped, saved) = result.map_err(sac_err)?;
-            saved.map_err(sac_err)?;
-            if let Some(e) = cb.write_error.take() {
-                return Err(sac_err(e));
-            }
-            if stopped {
-                // Ctrl-C (KeyboardInterrupt) or the callback's own error, after the checkpoint.
-                return Err(cb.error.take().unwrap_or_else(|| {
-                    pyo3::exceptions::PyKeyboardInterrupt::new_err("training stopped")
-                }));
-            }
+        let end = py.detach(|| run.train(&mut hooks)).map_err(sac_err)?;
+        if let RunEnd::Stopped { .. } = end {
+            // Ctrl-C (KeyboardInterrupt) or the callback's own error, after the checkpoint.
+            return Err(hooks.error.take().unwrap_or_else(|| {
+                pyo3::exceptions::PyKeyboardInterrupt::new_err("training stopped")
+            }));
         }
-        let episodes = trainer.config().eval_episodes.max(1);
-        let eval = py.detach(|| trainer.evaluate(episodes)).map_err(sac_err)?;
-        Ok((dir.display().to_string(), eval_dict(py, &eval)?))
+        let episodes = run.trainer.config().eval_episodes;
+        let eval = py.detach(|| run.evaluate(episodes)).map_err(sac_err)?;
+        Ok((run.dir.display().to_string(), eval_dict(py, &eval)?))
     })
 }

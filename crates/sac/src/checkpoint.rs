@@ -57,6 +57,10 @@ struct CheckpointStateOf<C> {
     /// The environment (absent for a trainer built on a custom factory).
     #[serde(default)]
     env: Option<EnvConfig>,
+    /// [`sacsim_envs::EnvRecord::fingerprint`] of the env it trained on (absent before the
+    /// record existed, and for a custom factory's env).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    env_fingerprint: Option<String>,
     /// The action space's bounds, so a policy loads without building its environment.
     #[serde(default)]
     action_low: Vec<f64>,
@@ -82,14 +86,7 @@ struct CheckpointStateOf<C> {
 
 type CheckpointState = CheckpointStateOf<SacConfig>;
 
-fn fnv1a64(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+use sacsim_envs::fnv1a64;
 
 fn le_bytes(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
@@ -279,6 +276,11 @@ impl TensorsIn<'_> {
     }
 }
 
+/// The fingerprint of the env a checkpoint was trained on, if it records one.
+pub fn saved_env_fingerprint(checkpoint_dir: &Path) -> Result<Option<String>, SacError> {
+    Ok(read_state(&checkpoint_dir.join(STATE))?.env_fingerprint)
+}
+
 /// The complete checkpoints of a run, oldest first.
 pub fn list_checkpoints(run_dir: &Path) -> Vec<CheckpointInfo> {
     let Ok(entries) = std::fs::read_dir(run_dir.join("checkpoints")) else {
@@ -371,6 +373,7 @@ impl Trainer {
             format: FORMAT,
             config: self.config.clone(),
             env: self.env.clone(),
+            env_fingerprint: self.env_fingerprint.clone(),
             action_low: self.low.clone(),
             action_high: self.high.clone(),
             obs_dim: self.venv.obs_dim(),
@@ -612,6 +615,7 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
                 format: FORMAT,
                 config,
                 env: Some(env),
+                env_fingerprint: None,
                 action_low: old.action_low,
                 action_high: old.action_high,
                 obs_dim: old.obs_dim,

@@ -28,6 +28,7 @@ mod mlp;
 pub mod phases;
 pub mod policy;
 mod replay;
+mod run;
 pub mod run_folder;
 mod simd;
 mod trained;
@@ -37,12 +38,14 @@ pub use adam::{Adam, AdamConfig};
 pub use agent::{Agent, UpdateStats};
 pub use checkpoint::{
     CheckpointInfo, Policy, find_checkpoint, latest_checkpoint, list_checkpoints,
+    saved_env_fingerprint,
 };
 pub use config::{RunConfig, SacConfig, TargetEntropy, Variant, variant_override};
 pub use error::SacError;
 pub use gemm::{gemm_gflops, inside_gemm};
 pub use mlp::{LinearShape, Mlp, MlpWorkspace};
 pub use replay::{Batch, ReplayBuffer, Transition};
+pub use run::{Run, RunEnd, RunHooks, RunStart};
 pub use sacsim_envs::SimRng;
 pub use trainer::{
     Actor, Callback, EnvFactory, EvalResult, LogRow, Trainer, evaluate_policy, evaluate_with,

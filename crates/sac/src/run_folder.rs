@@ -8,6 +8,8 @@
 //!   metrics.csv        one row per logging interval
 //!   evals.csv          one row per evaluation
 //!   actions.json       action histograms, early vs late in training
+//!   env/record.json    what defines the env (resolved parameters, file hashes), and
+//!   env/spec-*.toml, env/robot-*.urdf   copies of the files it was built from
 //!   checkpoints/step-NNNNNNNNN/   model, optimizer, replay (newest only), state
 //!   plots/*.png, plots/*.svg
 //! ```
@@ -462,4 +464,105 @@ impl ActionHistograms {
         let bytes = serde_json::to_vec_pretty(self).with_context(|| path.display().to_string())?;
         write_atomic(path, &bytes)
     }
+}
+
+/// The folder of a run's env record and of copies of the files its env was built from.
+pub const ENV_DIR: &str = "env";
+/// The record inside [`ENV_DIR`].
+pub const ENV_RECORD: &str = "record.json";
+
+/// `env/record.json`: the env's record and, per recorded file, the name of its copy.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct SavedEnvFile {
+    record: sacsim_envs::EnvRecord,
+    /// File names inside `env/`, one per `record.files` entry.
+    copies: Vec<String>,
+}
+
+/// A run's saved env: its record and the files it was built from, read back and checked.
+#[derive(Debug, Clone)]
+pub struct SavedEnv {
+    /// The record of the env the run started on.
+    pub record: sacsim_envs::EnvRecord,
+    /// The copies, with the paths they were read from when the run started.
+    pub files: Vec<sacsim_envs::SourceFile>,
+}
+
+impl SavedEnv {
+    /// The env rebuilt from the copies, with `params` bound, if it is an env spec file's (a
+    /// native env is defined by the code of the build that runs it: `None`).
+    pub fn spec(&self, params: &sacsim_envs::EnvParams) -> Result<Option<sacsim_envs::EnvSpec>> {
+        let (Some(spec), Some(robot)) = (
+            self.files.iter().find(|f| f.role == "spec"),
+            self.files.iter().find(|f| f.role == "robot"),
+        ) else {
+            return Ok(None);
+        };
+        let built = sacsim_envs::load_spec_text(&spec.text, Path::new(&spec.path), robot, params)?;
+        Ok(Some(built))
+    }
+}
+
+/// Writes the record of `spec` and copies of its files into `dir/env/` (replacing any there).
+pub fn write_env_record(dir: &Path, spec: &sacsim_envs::EnvSpec) -> Result<()> {
+    let env_dir = dir.join(ENV_DIR);
+    std::fs::create_dir_all(&env_dir)
+        .with_context(|| format!("cannot create {}", env_dir.display()))?;
+    let record = sacsim_envs::EnvRecord::of(spec);
+    let mut copies = Vec::new();
+    for f in &spec.sources {
+        let base = Path::new(f.path.split(" (").next().unwrap_or(&f.path))
+            .file_name()
+            .map_or("file".to_string(), |n| n.to_string_lossy().into_owned());
+        let name = format!("{}-{base}", f.role);
+        write_atomic(&env_dir.join(&name), f.text.as_bytes())?;
+        copies.push(name);
+    }
+    let bytes = serde_json::to_vec_pretty(&SavedEnvFile { record, copies })
+        .with_context(|| ENV_RECORD.to_string())?;
+    write_atomic(&env_dir.join(ENV_RECORD), &bytes)
+}
+
+/// The run's saved env, `None` for a run from before records were kept; an error names the
+/// file when the record or a copy is unreadable or no longer matches its hash.
+pub fn read_env_record(dir: &Path) -> Result<Option<SavedEnv>> {
+    let env_dir = dir.join(ENV_DIR);
+    let path = env_dir.join(ENV_RECORD);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => bail!("{}: cannot read: {e}", path.display()),
+    };
+    let saved: SavedEnvFile = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not an env record", path.display()))?;
+    if saved.copies.len() != saved.record.files.len() {
+        bail!(
+            "{}: {} copies for {} files",
+            path.display(),
+            saved.copies.len(),
+            saved.record.files.len()
+        );
+    }
+    let mut files = Vec::new();
+    for (f, name) in saved.record.files.iter().zip(&saved.copies) {
+        let copy = env_dir.join(name);
+        let text = std::fs::read_to_string(&copy)
+            .with_context(|| format!("{}: cannot read the copy", copy.display()))?;
+        if sacsim_envs::fnv1a64(text.as_bytes()) != f.fnv1a64 {
+            bail!(
+                "{}: the copy no longer matches its record (fnv1a {}): it was edited",
+                copy.display(),
+                f.fnv1a64
+            );
+        }
+        files.push(sacsim_envs::SourceFile {
+            role: f.role.clone(),
+            path: f.path.clone(),
+            text: text.into(),
+        });
+    }
+    Ok(Some(SavedEnv {
+        record: saved.record,
+        files,
+    }))
 }

@@ -226,6 +226,9 @@ pub struct Trainer {
     pub(crate) config: SacConfig,
     /// The registry's env config, when the trainer was built from one (else a factory's env).
     pub(crate) env: Option<EnvConfig>,
+    /// The fingerprint of the env it trains on ([`sacsim_envs::EnvRecord`]; `None` for a
+    /// factory's env).
+    pub(crate) env_fingerprint: Option<String>,
     pub(crate) agent: Agent,
     pub(crate) buffer: ReplayBuffer,
     pub(crate) venv: VecEnv,
@@ -260,8 +263,10 @@ impl Trainer {
     /// using `threads` threads.
     pub fn new(config: RunConfig, threads: usize) -> Result<Self, SacError> {
         let spec = config.env.spec()?;
+        let fingerprint = sacsim_envs::EnvRecord::of(&spec).fingerprint();
         let mut t = Self::with_factory(config.sac, threads, &move || spec.make())?;
         t.env = Some(config.env);
+        t.env_fingerprint = Some(fingerprint);
         Ok(t)
     }
 
@@ -302,6 +307,7 @@ impl Trainer {
         let n = config.num_envs;
         Ok(Trainer {
             env: None,
+            env_fingerprint: None,
             buffer,
             batch: Batch::new(config.batch_size, od, ad),
             agent,
@@ -320,6 +326,11 @@ impl Trainer {
             high: space.high,
             config,
         })
+    }
+
+    /// The fingerprint of the env it trains on ([`sacsim_envs::EnvRecord::fingerprint`]).
+    pub fn env_fingerprint(&self) -> Option<&str> {
+        self.env_fingerprint.as_deref()
     }
 
     /// The config.

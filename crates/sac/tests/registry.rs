@@ -94,7 +94,9 @@ fn registration() -> Registration {
             max_episode_steps: 20,
             reward_threshold: None,
             success_threshold: Some(0.1),
+            physics: bound.clone(),
             params: bound,
+            sources: Vec::new(),
             preset,
             sac_v_reward_scale: 5.0,
             constructor: Arc::new(move || {

@@ -196,6 +196,7 @@ def train(
     callback: Optional[Callable[[dict[str, Any]], None]] = None,
     force: bool = False,
     resume: bool = False,
+    allow_env_change: bool = False,
 ) -> tuple[str, dict[str, Any]]:
     """Trains with the Rust trainer into a run folder, the same as ``sacsim train`` writes (the
     command line resumes it, and ``train(out=..., resume=True)`` resumes a CLI run).
@@ -203,7 +204,9 @@ def train(
     ``config`` holds ``[sac]`` keys over the env's preset (``{"batch_size": 512}``);
     ``callback`` gets each metrics row as a dict. Ctrl-C stops training after saving a
     checkpoint and raises ``KeyboardInterrupt``. Returns the run folder and the final
-    deterministic evaluation (``mean_return``, ``success_rate``, ...).
+    deterministic evaluation (``mean_return``, ``success_rate``, ...). A resume is refused
+    (``ValueError``, saying what changed) when the env's parameters, spec file or robot file
+    changed since the run started, unless ``allow_env_change=True``.
     """
     if env is None and env_file is None and not resume:
         env = "pendulum"
@@ -219,6 +222,7 @@ def train(
         callback,
         force,
         resume,
+        allow_env_change,
     )
     return run_dir, dict(final)
 

@@ -1,0 +1,156 @@
+//! What defines an environment's physics, recorded with a run: the resolved parameters and the
+//! content hash of every file the env was built from (spec file, robot file), so that a resume,
+//! an evaluation or a replay can tell whether it still runs on the physics the run trained on.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::EnvSpec;
+
+/// A file an environment is built from, with its text as it was loaded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceFile {
+    /// What it is to the env: `"spec"` (an env spec file) or `"robot"` (its URDF).
+    pub role: String,
+    /// Where it was read from (a path, or a compiled-in asset's project path).
+    pub path: String,
+    /// Its text.
+    pub text: Arc<str>,
+}
+
+/// FNV-1a (64 bit) of `bytes`, as 16 hex digits: the content hash of checkpoints and records.
+pub fn fnv1a64(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// One file of an [`EnvRecord`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordedFile {
+    /// `"spec"` or `"robot"`.
+    pub role: String,
+    /// Where it was read from when the run started.
+    pub path: String,
+    /// FNV-1a of its bytes.
+    pub fnv1a64: String,
+    /// Its size in bytes.
+    pub bytes: usize,
+}
+
+/// The fingerprint of an environment: everything that defines it. Two envs with equal
+/// [`EnvRecord::fingerprint`]s step the same physics and task; the sacsim version and the files'
+/// paths are kept for the reader but are not part of it (a run moved to another folder, or
+/// resumed by a newer build whose env is unchanged, keeps its fingerprint).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvRecord {
+    /// The env's id.
+    pub id: String,
+    /// Observation dimension.
+    pub obs_dim: usize,
+    /// Action dimension.
+    pub act_dim: usize,
+    /// Episode length.
+    pub max_episode_steps: usize,
+    /// Every resolved parameter that defines the physics and the task (TOML-written values).
+    pub physics: BTreeMap<String, String>,
+    /// The files it was built from.
+    pub files: Vec<RecordedFile>,
+    /// The sacsim version that recorded it.
+    pub sacsim_version: String,
+}
+
+impl EnvRecord {
+    /// The record of a bound spec.
+    pub fn of(spec: &EnvSpec) -> Self {
+        EnvRecord {
+            id: spec.id.clone(),
+            obs_dim: spec.obs_dim,
+            act_dim: spec.act_dim,
+            max_episode_steps: spec.max_episode_steps,
+            physics: spec
+                .physics
+                .iter()
+                .map(|(k, v)| (k.clone(), v.to_string()))
+                .collect(),
+            files: spec
+                .sources
+                .iter()
+                .map(|f| RecordedFile {
+                    role: f.role.clone(),
+                    path: f.path.clone(),
+                    fnv1a64: fnv1a64(f.text.as_bytes()),
+                    bytes: f.text.len(),
+                })
+                .collect(),
+            sacsim_version: env!("CARGO_PKG_VERSION").to_string(),
+        }
+    }
+
+    /// The fingerprint: FNV-1a over the id, the dimensions, the episode length, the physics and
+    /// each file's role and content hash.
+    pub fn fingerprint(&self) -> String {
+        let mut text = format!(
+            "{}\n{} {} {}\n",
+            self.id, self.obs_dim, self.act_dim, self.max_episode_steps
+        );
+        for (k, v) in &self.physics {
+            text.push_str(&format!("{k}={v}\n"));
+        }
+        for f in &self.files {
+            text.push_str(&format!("{} {}\n", f.role, f.fnv1a64));
+        }
+        fnv1a64(text.as_bytes())
+    }
+
+    /// What differs from `now`, one line each (empty when the fingerprints agree).
+    pub fn differences(&self, now: &EnvRecord) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.id != now.id {
+            out.push(format!("the env is '{}', was '{}'", now.id, self.id));
+        }
+        if (self.obs_dim, self.act_dim) != (now.obs_dim, now.act_dim) {
+            out.push(format!(
+                "the observation and action are {}-d and {}-d, were {}-d and {}-d",
+                now.obs_dim, now.act_dim, self.obs_dim, self.act_dim
+            ));
+        }
+        if self.max_episode_steps != now.max_episode_steps {
+            out.push(format!(
+                "episodes are {} steps, were {}",
+                now.max_episode_steps, self.max_episode_steps
+            ));
+        }
+        let keys: std::collections::BTreeSet<&String> =
+            self.physics.keys().chain(now.physics.keys()).collect();
+        for k in keys {
+            match (self.physics.get(k), now.physics.get(k)) {
+                (Some(a), Some(b)) if a != b => out.push(format!("{k} is {b}, was {a}")),
+                (Some(a), None) => out.push(format!("{k} is gone, was {a}")),
+                (None, Some(b)) => out.push(format!("{k} is {b}, was not set")),
+                _ => {}
+            }
+        }
+        for f in &self.files {
+            match now.files.iter().find(|g| g.role == f.role) {
+                Some(g) if g.fnv1a64 != f.fnv1a64 => out.push(format!(
+                    "the {} file {} has changed (fnv1a {} {} bytes, was {} {} bytes)",
+                    f.role, g.path, g.fnv1a64, g.bytes, f.fnv1a64, f.bytes
+                )),
+                None => out.push(format!("the {} file {} is no longer used", f.role, f.path)),
+                _ => {}
+            }
+        }
+        for g in &now.files {
+            if !self.files.iter().any(|f| f.role == g.role) {
+                out.push(format!("the env now reads a {} file, {}", g.role, g.path));
+            }
+        }
+        out
+    }
+}
