@@ -32,6 +32,7 @@ struct Lanes {
     lengths: *mut usize,
     ended: *mut Option<(f64, usize)>,
     errors: *mut Option<EnvError>,
+    failed: *const std::sync::atomic::AtomicBool,
 }
 
 // SAFETY: every task touches only the lanes of its own disjoint range of copies.
@@ -70,6 +71,8 @@ pub struct VecEnv {
     ended: Vec<Option<(f64, usize)>>,
     /// Per copy: the error its last step or auto-reset returned (the physics refusing a state).
     errors: Vec<Option<EnvError>>,
+    /// Set by a copy that stored an error, so a step without one never scans `errors`.
+    failed: std::sync::atomic::AtomicBool,
     /// Running estimate of one copy's step on one thread (ns), from timing the steps: a batch
     /// worth less than [`PARALLEL_MIN_NS`] runs on the calling thread, since handing it to the
     /// pool would cost more than it saves. Which thread steps a copy never changes its result.
@@ -135,6 +138,7 @@ impl VecEnv {
             lengths: vec![0; n],
             ended: vec![None; n],
             errors: (0..n).map(|_| None).collect(),
+            failed: std::sync::atomic::AtomicBool::new(false),
             ns_per_copy: 0.0,
             steps: 0,
             envs,
@@ -222,6 +226,7 @@ impl VecEnv {
             lengths: self.lengths.as_mut_ptr(),
             ended: self.ended.as_mut_ptr(),
             errors: self.errors.as_mut_ptr(),
+            failed: &self.failed,
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
         let timed = self.steps.is_multiple_of(TIMED_EVERY);
@@ -242,7 +247,12 @@ impl VecEnv {
         };
         self.pool.run(chunks, &run);
         // The first refusal, by copy index (whatever thread stepped it); the other copies moved.
-        if let Some(e) = self.errors.iter_mut().find_map(Option::take) {
+        // The pool's hand-back orders every task's writes before this read.
+        if self
+            .failed
+            .swap(false, std::sync::atomic::Ordering::Relaxed)
+            && let Some(e) = self.errors.iter_mut().find_map(Option::take)
+        {
             self.errors.iter_mut().for_each(|e| *e = None);
             return Err(e);
         }
@@ -361,6 +371,7 @@ unsafe fn step_one(l: &Lanes, i: usize, od: usize, ad: usize, nt: usize) {
             Ok(info) => info,
             Err(e) => {
                 *l.errors.add(i) = Some(e);
+                (*l.failed).store(true, std::sync::atomic::Ordering::Relaxed);
                 return;
             }
         };
@@ -380,6 +391,7 @@ unsafe fn step_one(l: &Lanes, i: usize, od: usize, ad: usize, nt: usize) {
             *len = 0;
             if let Err(e) = env.reset_into(None, obs) {
                 *l.errors.add(i) = Some(e);
+                (*l.failed).store(true, std::sync::atomic::Ordering::Relaxed);
             }
         } else {
             *ended = None;

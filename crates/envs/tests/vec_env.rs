@@ -91,3 +91,78 @@ fn bad_batched_actions_are_rejected_before_any_copy_moves() {
     assert_eq!(venv.obs(), &before[..]);
     assert!(make_vec("reacher", &EnvParams::new(), 0, 1).is_err());
 }
+
+/// Copy `fails_at.0` refuses its step number `fails_at.1` (as a physics error would).
+struct Failing {
+    index: usize,
+    steps: usize,
+    fails_at: (usize, usize),
+    space: BoxSpace,
+}
+
+impl Env for Failing {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn reward_terms(&self) -> &'static [&'static str] {
+        &["r"]
+    }
+    fn reset_into(&mut self, _seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
+        obs[0] = 0.0;
+        Ok(())
+    }
+    fn step_into(
+        &mut self,
+        a: &[f64],
+        obs: &mut [f64],
+        t: &mut [f64],
+    ) -> Result<StepInfo, EnvError> {
+        validate_action(&self.space, a)?;
+        self.steps += 1;
+        if (self.index, self.steps) == self.fails_at {
+            return Err(EnvError::BadState(format!("copy {} diverged", self.index)));
+        }
+        obs[0] = self.steps as f64;
+        t[0] = 0.0;
+        Ok(StepInfo::default())
+    }
+    fn snapshot(&self) -> EnvSnapshot {
+        EnvSnapshot {
+            state: vec![],
+            rng: rng_from_seed(0),
+            elapsed: 0,
+        }
+    }
+    fn restore(&mut self, _s: &EnvSnapshot) -> Result<(), EnvError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_copy_that_fails_its_step_is_an_error_of_the_vectorised_step_on_any_thread_count() {
+    for threads in [1, 2] {
+        let envs: Vec<Box<dyn Env>> = (0..64)
+            .map(|index| -> Box<dyn Env> {
+                Box::new(Failing {
+                    index,
+                    steps: 0,
+                    fails_at: (37, 3),
+                    space: BoxSpace::uniform(1, -1.0, 1.0),
+                })
+            })
+            .collect();
+        let mut venv = VecEnv::new(envs, threads).unwrap();
+        venv.reset(0).unwrap();
+        let actions = vec![0.0; 64];
+        venv.step(&actions).unwrap();
+        venv.step(&actions).unwrap();
+        let e = venv.step(&actions).unwrap_err().to_string();
+        assert!(e.contains("copy 37 diverged"), "{threads} threads: {e}");
+        // The error is handed back once; the copies that did not fail go on.
+        venv.step(&actions).unwrap();
+        assert_eq!(venv.obs()[0], 4.0);
+    }
+}
