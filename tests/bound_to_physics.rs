@@ -28,6 +28,28 @@ fn planar_arm(dir: &Path) -> PathBuf {
     path
 }
 
+/// The names of the planar arm's revolute joints, in file order.
+fn revolute_joints(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("arm/planar3.urdf"))
+        .unwrap()
+        .lines()
+        .filter(|l| l.contains("<joint") && l.contains("revolute"))
+        .filter_map(|l| {
+            l.split("name=\"")
+                .nth(1)?
+                .split('"')
+                .next()
+                .map(str::to_string)
+        })
+        .collect()
+}
+
+/// Rewrites the spec `text` at `spec` to actuate only `joints`, in this order.
+fn actuate(spec: &Path, text: &str, joints: [&str; 2]) {
+    let line = format!("end_effector = \"tip\"\njoints = {joints:?}");
+    std::fs::write(spec, text.replace("end_effector = \"tip\"", &line)).unwrap();
+}
+
 const ARM_TINY: &[&str] = &[
     "--steps",
     "400",
@@ -144,29 +166,8 @@ fn a_policy_that_does_not_fit_its_env_is_refused_naming_both_shapes() {
     train_arm(tmp.path(), &spec, "run");
     // Actuate two of the three joints after training: the action is 2-d, the policy's 3-d.
     let text = std::fs::read_to_string(&spec).unwrap();
-    let movable: Vec<String> = std::fs::read_to_string(tmp.path().join("arm/planar3.urdf"))
-        .unwrap()
-        .lines()
-        .filter(|l| l.contains("<joint") && l.contains("revolute"))
-        .filter_map(|l| {
-            l.split("name=\"")
-                .nth(1)?
-                .split('"')
-                .next()
-                .map(str::to_string)
-        })
-        .collect();
-    std::fs::write(
-        &spec,
-        text.replace(
-            "end_effector = \"tip\"",
-            &format!(
-                "end_effector = \"tip\"\njoints = [\"{}\", \"{}\"]",
-                movable[0], movable[1]
-            ),
-        ),
-    )
-    .unwrap();
+    let movable = revolute_joints(tmp.path());
+    actuate(&spec, &text, [&movable[0], &movable[1]]);
     let e = fails(
         tmp.path(),
         &["eval", "run", "--episodes", "1", "--current-env"],
@@ -339,31 +340,10 @@ fn replay_names_the_action_plots_by_the_actuated_joints_in_action_order() {
     let tmp = TempDir::new("bound-replay-names");
     let spec = planar_arm(tmp.path());
     let text = std::fs::read_to_string(&spec).unwrap();
-    let joints: Vec<String> = std::fs::read_to_string(tmp.path().join("arm/planar3.urdf"))
-        .unwrap()
-        .lines()
-        .filter(|l| l.contains("<joint") && l.contains("revolute"))
-        .filter_map(|l| {
-            l.split("name=\"")
-                .nth(1)?
-                .split('"')
-                .next()
-                .map(str::to_string)
-        })
-        .collect();
+    let joints = revolute_joints(tmp.path());
     assert_eq!(joints.len(), 3);
     // The third joint first, the first second, the second not actuated.
-    std::fs::write(
-        &spec,
-        text.replace(
-            "end_effector = \"tip\"",
-            &format!(
-                "end_effector = \"tip\"\njoints = [\"{}\", \"{}\"]",
-                joints[2], joints[0]
-            ),
-        ),
-    )
-    .unwrap();
+    actuate(&spec, &text, [&joints[2], &joints[0]]);
     train_arm(tmp.path(), &spec, "run");
     ok(tmp.path(), &["replay", "run", "--episodes", "1"]);
     let text = rrd_print(&rerun_cli(), &tmp.path().join("run/replay.rrd"));
