@@ -146,6 +146,11 @@ fn protected_reason(dir: &Path) -> Option<&'static str> {
 /// the home folder, the current folder or an ancestor of it; such a folder is then emptied.
 /// Every refusal leaves the folder untouched.
 pub fn create(dir: &Path, force: bool) -> Result<()> {
+    create_marked_by(dir, force, write_marker)
+}
+
+/// [`create`] with the marker written by `mark` (a test makes it fail).
+fn create_marked_by(dir: &Path, force: bool, mark: impl Fn(&Path) -> Result<()>) -> Result<()> {
     if dir.exists() {
         if !dir.is_dir() {
             bail!("--out {}: exists and is not a folder", dir.display());
@@ -181,8 +186,7 @@ pub fn create(dir: &Path, force: bool) -> Result<()> {
     // failed write leaves it empty or marked, and --out or --force can take it again.
     std::fs::create_dir_all(dir)
         .with_context(|| format!("--out {}: cannot create the run folder", dir.display()))?;
-    write_marker(dir)
-        .with_context(|| format!("--out {}: the folder is not writable", dir.display()))?;
+    mark(dir).with_context(|| format!("--out {}: the folder is not writable", dir.display()))?;
     std::fs::create_dir_all(dir.join("plots"))
         .with_context(|| format!("--out {}: cannot create plots/", dir.display()))?;
     Ok(())
@@ -565,4 +569,27 @@ pub fn read_env_record(dir: &Path) -> Result<Option<SavedEnv>> {
         record: saved.record,
         files,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A marker that cannot be written leaves the new folder empty, so `--out` (or `--force`,
+    /// which needs the marker) can take it again: nothing is created before the marker.
+    #[test]
+    fn a_failed_marker_write_leaves_the_folder_empty() {
+        let dir = std::env::temp_dir().join(format!("sacsim-create-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let refused = |_: &Path| -> Result<()> { Err(SacError::RunFolder("disk full".into())) };
+        let e = create_marked_by(&dir, false, refused)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not writable") && e.contains("disk full"), "{e}");
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
+        assert!(left.is_empty(), "left behind: {left:?}");
+        create(&dir, false).unwrap();
+        assert!(is_run_dir(&dir) && dir.join("plots").is_dir());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
