@@ -481,6 +481,14 @@ impl Simulation {
         }
     }
 
+    /// Whether every joint velocity is finite (read in place, without a buffer).
+    fn velocities_are_finite(&self) -> bool {
+        self.multibody().is_none_or(|mb| {
+            let v = mb.generalized_velocity();
+            self.slots.iter().all(|s| v[s.assembly].is_finite())
+        })
+    }
+
     fn check(&self, what: &'static str, values: &[f64]) -> Result<(), SimError> {
         if values.len() != self.dof() {
             return Err(SimError::WrongLength {
@@ -544,13 +552,14 @@ impl Simulation {
             c.refresh();
             return Ok(());
         }
-        if !(self.q().iter().chain(&self.qd()).all(|v| v.is_finite())) {
+        let mut current = self.q();
+        if !(current.iter().all(|v| v.is_finite()) && self.velocities_are_finite()) {
             self.rebuild_world();
+            current = self.q();
         }
         let Some(h) = self.multibody else {
             return Ok(());
         };
-        let current = self.q();
         let (mb, _) = self
             .world
             .multibody_joints
