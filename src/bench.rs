@@ -468,13 +468,17 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
     };
     let file: ReacherFile = serde_json::from_str(&text)
         .with_context(|| format!("--cases {source}: not a file of Reacher cases"))?;
-    let engine = sacsim_envs::Engine::parse(args.engine.as_deref().unwrap_or("chain"))
-        .expect("clap checks the engine");
+    let engine = sacsim_envs::EngineKind::parse(
+        args.engine
+            .as_deref()
+            .unwrap_or(sacsim_envs::EngineKind::default().as_str()),
+    )
+    .expect("clap checks the engine");
     let settings = match (args.substeps, engine) {
         (Some(0), _) => bail!("--substeps 0: expected at least 1"),
         (Some(n), _) => vec![n],
-        (None, sacsim_envs::Engine::Rapier) => vec![2, 4, 6, 8, 12, 16],
-        (None, sacsim_envs::Engine::Chain) => vec![1, 2, 4],
+        (None, sacsim_envs::EngineKind::Rapier) => vec![2, 4, 6, 8, 12, 16],
+        (None, sacsim_envs::EngineKind::Chain) => vec![1, 2, 4],
     };
     for substeps in settings {
         let elbow_soft_limit = args.solref.map(|[tc, dr]| sacsim_envs::SoftLimit {
@@ -493,7 +497,7 @@ fn bench_fidelity(args: &BenchArgs) -> Result<()> {
         if !args.json {
             let limit = match args.solref {
                 Some([tc, dr]) => format!("elbow solref {tc} {dr} (MuJoCo's default solimp)"),
-                None if engine == sacsim_envs::Engine::Chain => {
+                None if engine == sacsim_envs::EngineKind::Chain => {
                     "elbow limit with MuJoCo's default solref and solimp".to_string()
                 }
                 None => "elbow limit as in reacher.urdf".to_string(),

@@ -163,11 +163,12 @@ pub struct RolloutArgs {
     /// Cases in the golden JSON format (initial states and actions; expected values are ignored).
     #[arg(long, value_name = "FILE")]
     pub cases: PathBuf,
-    /// Reacher's physics engine, `chain` or `rapier` [default: chain].
-    #[arg(long, value_parser = ["chain", "rapier"])]
+    /// Reacher's physics engine, `rapier` or `chain` (MuJoCo-exact dynamics for contact-free,
+    /// torque-driven trees) [default: rapier].
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(sacsim_envs::EngineKind::NAMES))]
     pub engine: Option<String>,
-    /// Reacher substeps per 0.02 s step [default: 2 RK4 steps on chain, 6 solver substeps on
-    /// rapier].
+    /// Reacher substeps per 0.02 s step [default: 6 solver substeps on rapier, 2 RK4 steps on
+    /// chain].
     #[arg(long)]
     pub substeps: Option<usize>,
 }
@@ -224,17 +225,17 @@ pub struct BenchArgs {
     /// `learn`: episodes of the final evaluation.
     #[arg(long, default_value_t = 100)]
     pub final_episodes: usize,
-    /// `envs`: Reacher substeps [default: 2 on chain, 6 on rapier]; `fidelity`: the one setting
-    /// to measure [default: each of 1, 2, 4 on chain, 2, 4, 6, 8, 12, 16 on rapier].
+    /// `envs`: Reacher substeps [default: 6 on rapier, 2 on chain]; `fidelity`: the one setting
+    /// to measure [default: each of 2, 4, 6, 8, 12, 16 on rapier, 1, 2, 4 on chain].
     #[arg(long)]
     pub substeps: Option<usize>,
     /// `fidelity`: replace the elbow soft limit's solref of reacher.urdf by TIMECONST,DAMPRATIO
     /// (solimp stays MuJoCo's default), to calibrate it.
     #[arg(long, value_name = "TIMECONST,DAMPRATIO", value_parser = parse_solref)]
     pub solref: Option<[f64; 2]>,
-    /// `fidelity`: the Reacher's physics engine, `chain` or `rapier` [default: chain]; in
-    /// `envs` and `learn` use `--set env.engine=rapier`.
-    #[arg(long, value_parser = ["chain", "rapier"])]
+    /// `fidelity`: the Reacher's physics engine, `rapier` or `chain` [default: rapier]; in
+    /// `envs` and `learn` use `--set env.engine=chain`.
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(sacsim_envs::EngineKind::NAMES))]
     pub engine: Option<String>,
     /// `fidelity`: a JSON file of recorded cases [default: the 24 built-in MuJoCo cases].
     #[arg(long, value_name = "FILE")]

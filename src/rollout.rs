@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use sacsim_envs::golden::{self, PendulumFile, ReacherFile};
-use sacsim_envs::{Engine, ReacherOptions};
+use sacsim_envs::{EngineKind, ReacherOptions};
 
 use crate::cli::RolloutArgs;
 
@@ -34,8 +34,12 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
         "reacher" => {
             let file: ReacherFile = serde_json::from_str(&text)
                 .with_context(|| format!("--cases {}: not a Reacher cases file", path.display()))?;
-            let engine = Engine::parse(args.engine.as_deref().unwrap_or("chain"))
-                .expect("clap checks the engine");
+            let engine = EngineKind::parse(
+                args.engine
+                    .as_deref()
+                    .unwrap_or(EngineKind::default().as_str()),
+            )
+            .expect("clap checks the engine");
             let mut options = ReacherOptions::on(engine);
             options.substeps = args.substeps.unwrap_or(options.substeps);
             let substeps = options.substeps;

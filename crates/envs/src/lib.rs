@@ -51,6 +51,6 @@ pub use registry::{
     make, make_vec, register, registered_ids, registrations, spec,
 };
 pub use rng::{SimRng, derive_seed, rng_from_seed, uniform, uniform01};
-pub use sacsim_sim::{Engine, SoftLimit};
+pub use sacsim_sim::{Engine, EngineKind, SoftLimit};
 pub use space::BoxSpace;
 pub use vec_env::{VecEnv, VecEnvSnapshot};

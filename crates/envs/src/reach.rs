@@ -94,7 +94,7 @@ pub struct ReachSpec {
     pub substeps: usize,
     /// The physics engine (`engine = "rapier"`, the default, or `"chain"`; the chain engine
     /// has no position servos).
-    pub engine: sacsim_sim::Engine,
+    pub engine: sacsim_sim::EngineKind,
     /// Physics steps per environment step.
     pub action_repeat: usize,
     /// Episode length.
@@ -500,18 +500,23 @@ fn parse_spec_from(
         }
     };
     let engine = match r.string("engine")?.as_deref() {
-        None => sacsim_sim::Engine::Rapier,
-        Some(name) => sacsim_sim::Engine::parse(name).ok_or_else(|| {
+        None => sacsim_sim::EngineKind::default(),
+        Some(name) => sacsim_sim::EngineKind::parse(name).ok_or_else(|| {
             r.bad(
                 "engine",
-                format!("is \"{name}\": expected \"rapier\" or \"chain\""),
+                format!(
+                    "is \"{name}\": expected {}",
+                    sacsim_sim::EngineKind::expected()
+                ),
             )
         })?,
     };
-    if engine == sacsim_sim::Engine::Chain && control == ControlKind::Position {
+    if control == ControlKind::Position && !engine.has_position_servos() {
         return Err(r.bad(
             "engine",
-            "\"chain\" has no position servos: use control = \"torque\", or engine = \"rapier\"",
+            format!(
+                "\"{engine}\" has no position servos: use control = \"torque\", or an engine with servos"
+            ),
         ));
     }
     let n = actuated.len();

@@ -1,6 +1,6 @@
-//! The Reacher-v5 task on the rapier two-link arm loaded from its URDF.
+//! The Reacher-v5 task on a two-link arm loaded from its URDF, on rapier by default.
 
-use sacsim_sim::{Engine, RobotDescription, SimParameters, Simulation, SoftLimit};
+use sacsim_sim::{EngineKind, RobotDescription, SimParameters, Simulation, SoftLimit};
 
 use crate::arm::{Arm, ArmControl};
 use crate::rng::{SimRng, rng_from_seed, uniform};
@@ -12,11 +12,12 @@ use crate::{
 pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf");
 /// Physics time per environment step (s): the reference's 2 frames of 0.01 s.
 pub const REACHER_DT: f64 = 0.02;
-/// Default substeps per environment step, on the default chain engine: RK4 steps, the
-/// reference's own 2 x 0.01 s (mean fingertip error at most 0.002 mm on the recorded cases clear
+/// Default substeps per environment step on the chain engine: RK4 steps, the reference's own
+/// 2 x 0.01 s (mean fingertip error at most 0.002 mm on the recorded cases clear
 /// of the elbow limit, 0.17 mm on those that press it).
 pub const REACHER_CHAIN_SUBSTEPS: usize = 2;
-/// Default solver substeps per environment step on rapier (each 0.02 / 6 = 3.3 ms): mean
+/// Default solver substeps per environment step on rapier, the default engine (each 0.02 / 6 =
+/// 3.3 ms): mean
 /// fingertip error at most 3.1 mm on the clear cases, 9.3 mm on the limit cases.
 pub const REACHER_RAPIER_SUBSTEPS: usize = 6;
 /// High-fidelity solver substeps on rapier (each 1.7 ms): at most 1.6 mm on the clear cases,
@@ -44,22 +45,22 @@ pub const REACHER_REWARD_THRESHOLD: f64 = -3.75;
 /// Options of the [`Reacher`] environment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReacherOptions {
-    /// Substeps per 0.02 s environment step: RK4 steps on the chain engine (default
-    /// [`REACHER_CHAIN_SUBSTEPS`], the reference's), solver substeps on rapier
-    /// ([`REACHER_RAPIER_SUBSTEPS`] is rapier's usual setting).
+    /// Substeps per 0.02 s environment step: solver substeps on rapier (default
+    /// [`REACHER_RAPIER_SUBSTEPS`]), RK4 steps on the chain engine ([`REACHER_CHAIN_SUBSTEPS`],
+    /// the reference's).
     pub substeps: usize,
-    /// The physics engine. Default [`Engine::Chain`], which integrates as the reference does; its
-    /// elbow takes the reference's own soft-limit parameters (MuJoCo's defaults). On
-    /// [`Engine::Rapier`] the elbow takes the URDF's, which are calibrated for rapier's
-    /// integration.
-    pub engine: Engine,
+    /// The physics engine. Default [`EngineKind::Rapier`], whose elbow takes the URDF's soft limit,
+    /// calibrated for rapier's integration. [`EngineKind::Chain`] integrates as the reference does,
+    /// with the reference's own soft-limit parameters (MuJoCo's defaults): MuJoCo-exact
+    /// dynamics for fidelity checks and fast contact-free training.
+    pub engine: EngineKind,
     /// Replaces the elbow's soft limit of `reacher.urdf` (for calibration: `sacsim bench
     /// fidelity --solref`). Default `None`: the URDF's.
     pub elbow_soft_limit: Option<SoftLimit>,
 }
 
 impl ReacherOptions {
-    /// The default options (the chain engine) with `substeps` RK4 steps.
+    /// The default options (rapier) with `substeps` solver substeps.
     pub fn with_substeps(substeps: usize) -> Self {
         ReacherOptions {
             substeps,
@@ -71,17 +72,17 @@ impl ReacherOptions {
     pub fn rapier(substeps: usize) -> Self {
         ReacherOptions {
             substeps,
-            ..Self::on(Engine::Rapier)
+            ..Self::on(EngineKind::Rapier)
         }
     }
 
     /// `engine` at its usual substeps ([`REACHER_CHAIN_SUBSTEPS`] or
     /// [`REACHER_RAPIER_SUBSTEPS`]).
-    pub fn on(engine: Engine) -> Self {
+    pub fn on(engine: EngineKind) -> Self {
         ReacherOptions {
             substeps: match engine {
-                Engine::Chain => REACHER_CHAIN_SUBSTEPS,
-                Engine::Rapier => REACHER_RAPIER_SUBSTEPS,
+                EngineKind::Chain => REACHER_CHAIN_SUBSTEPS,
+                EngineKind::Rapier => REACHER_RAPIER_SUBSTEPS,
             },
             engine,
             elbow_soft_limit: None,
@@ -91,13 +92,13 @@ impl ReacherOptions {
 
 impl Default for ReacherOptions {
     fn default() -> Self {
-        Self::on(Engine::Chain)
+        Self::on(EngineKind::Rapier)
     }
 }
 
 /// Reach a random target with the fingertip of a two-link planar arm: the `Reacher-v5` task on the
-/// arm of `assets/urdf/reacher.urdf`, by default on sacsim's chain engine (MuJoCo's dynamics), or
-/// on a rapier multibody.
+/// arm of `assets/urdf/reacher.urdf`, by default a rapier multibody, or on sacsim's chain engine
+/// (MuJoCo's dynamics) when asked.
 ///
 /// **Description.** The arm (two 0.1 m links, hinges about z, armature 1 and damping 1 per joint,
 /// gear 200, elbow limited to +-3 rad) moves in a horizontal plane; a target point is drawn at
@@ -131,7 +132,7 @@ impl Default for ReacherOptions {
 /// reachable configurations, the control cost on the raw action, and no `is_success`.
 ///
 /// **Reference.** Gymnasium 1.4.0 `Reacher-v5` on MuJoCo. The task (observation, reward, resets,
-/// episode) is the same. On the chain engine (the default) so are the dynamics: two 0.01 s RK4
+/// episode) is the same. On the chain engine so are the dynamics: two 0.01 s RK4
 /// steps of MuJoCo's equations of motion, with the elbow's soft limit as MuJoCo solves it, so
 /// the recorded cases are matched to a few micrometres away from the limit and a fraction of a
 /// millimetre against it. On rapier the dynamics come from one 0.02 s step with `substeps`
@@ -166,8 +167,8 @@ impl Reacher {
         .map_err(|e| EnvError::BadOption(e.to_string()))?;
         let elbow = match (options.elbow_soft_limit, options.engine) {
             (Some(soft), _) => Some(soft),
-            (None, Engine::Chain) => Some(SoftLimit::default()),
-            (None, Engine::Rapier) => None,
+            (None, EngineKind::Chain) => Some(SoftLimit::default()),
+            (None, EngineKind::Rapier) => None,
         };
         if let Some(soft) = elbow {
             if !(soft.timeconst > 0.0 && soft.dampratio > 0.0) {
@@ -427,13 +428,13 @@ impl Env for Reacher {
     }
 }
 
-/// Registry entry: `reacher` (alias `Reacher-v5`); parameters `engine` (`chain`, the default, or
-/// `rapier`) and `substeps` (default 2 on chain, 6 on rapier).
+/// Registry entry: `reacher` (alias `Reacher-v5`); parameters `engine` (`rapier`, the default, or
+/// `chain`) and `substeps` (default 6 on rapier, 2 on chain).
 pub(crate) fn registration() -> crate::Registration {
     crate::Registration::new("reacher", |params| {
         let mut p = crate::ParamReader::new("reacher", params);
-        let engine = p.choice("engine", "chain", &["chain", "rapier"])?;
-        let engine = Engine::parse(engine).expect("one of the choices");
+        let engine = p.choice("engine", EngineKind::Rapier.as_str(), EngineKind::NAMES)?;
+        let engine = EngineKind::parse(engine).expect("one of the choices");
         let options = ReacherOptions::on(engine);
         let substeps = p.usize("substeps", options.substeps, (1, crate::reach::REACH_MAX_REPEAT))?;
         let bound = p.finish()?;
@@ -455,7 +456,7 @@ pub(crate) fn registration() -> crate::Registration {
         Ok(crate::EnvSpec {
             id: "reacher".into(),
             aliases: vec!["Reacher-v5".into()],
-            summary: "the Reacher-v5 task on a two-link arm from URDF, with MuJoCo's dynamics (engine = \"rapier\" for rapier's)".into(),
+            summary: "the Reacher-v5 task on a two-link arm from URDF, on rapier (engine = \"chain\" for MuJoCo's exact dynamics)".into(),
             source: "built in (crates/envs/src/reacher.rs, assets/urdf/reacher.urdf)".into(),
             obs_dim: 10,
             act_dim: 2,
@@ -483,4 +484,23 @@ pub(crate) fn registration() -> crate::Registration {
         })
     })
     .with_aliases(&["Reacher-v5"])
+    .with_old_run_defaults(old_run_defaults)
+}
+
+/// What a Reacher run saved before format 4 (which records every parameter) meant by the
+/// parameters it left out: rapier in formats 1 and 2, the chain engine in format 3 (the default
+/// of its time), each at its substeps of then (6 solver substeps, 2 RK4 steps).
+fn old_run_defaults(format: u32, params: &mut crate::EnvParams) {
+    let engine = match params.get("engine").and_then(|v| v.as_str()) {
+        Some(name) => name.to_string(),
+        None => {
+            let name = if format < 3 { "rapier" } else { "chain" };
+            params.insert("engine".into(), toml::Value::String(name.into()));
+            name.to_string()
+        }
+    };
+    if !params.contains_key("substeps") {
+        let substeps = if engine == "chain" { 2 } else { 6 };
+        params.insert("substeps".into(), toml::Value::Integer(substeps));
+    }
 }

@@ -240,6 +240,10 @@ impl std::fmt::Debug for Registration {
     }
 }
 
+/// Fills in, for a run saved in format `format` (checkpoint and run folder formats share
+/// their numbers), the parameters such a run left unnamed with the values they meant then.
+pub type OldRunDefaults = fn(format: u32, params: &mut EnvParams);
+
 /// A registered environment: its id and aliases, and how to bind parameters.
 #[derive(Clone)]
 pub struct Registration {
@@ -249,6 +253,9 @@ pub struct Registration {
     pub aliases: Vec<String>,
     /// Binds parameters.
     pub entry: EnvEntry,
+    /// What runs saved before every parameter was recorded resolved (formats before 4) meant by
+    /// the parameters they left out, if a default of this env has changed since.
+    pub old_run_defaults: Option<OldRunDefaults>,
 }
 
 impl Registration {
@@ -261,7 +268,14 @@ impl Registration {
             id: id.into(),
             aliases: Vec::new(),
             entry: Arc::new(entry),
+            old_run_defaults: None,
         }
+    }
+
+    /// With the defaults of its runs saved in older formats ([`OldRunDefaults`]).
+    pub fn with_old_run_defaults(mut self, defaults: OldRunDefaults) -> Self {
+        self.old_run_defaults = Some(defaults);
+        self
     }
 
     /// With aliases.
@@ -376,17 +390,39 @@ impl EnvConfig {
         }
     }
 
-    /// Pins the engine of a saved run from before the chain engine became the Reacher's
-    /// default (checkpoint and run-folder formats before 3): such a run trained its Reacher on
-    /// rapier, so a Reacher config that names no engine gets `engine = "rapier"`, and the run
-    /// evaluates and resumes on the physics it was trained on. Any other config is unchanged.
-    pub fn pin_engine_of_runs_before_chain(&mut self) {
-        if self.file.is_none()
-            && lookup(&self.id).is_ok_and(|r| r.id == "reacher")
-            && !self.params.contains_key("engine")
-        {
-            self.params
-                .insert("engine".into(), toml::Value::String("rapier".into()));
+    /// The first format of checkpoints and run folders whose configs record every parameter of
+    /// their env resolved (defaults included): a run of this format never changes physics when
+    /// a default changes.
+    pub const RESOLVED_FORMAT: u32 = 4;
+
+    /// This config with every parameter its env binds recorded, defaults included (the spec's
+    /// [`EnvSpec::params`]): what a run saves, so that a later change of a default cannot
+    /// change the physics it resumes or evaluates on. A spec file's env binds only the
+    /// overrides given: its physics is bound by the run's copy of the file and its record
+    /// ([`crate::EnvRecord`]), and pinning the file's values here would override an edit the
+    /// user makes to the file.
+    pub fn resolved(&self, spec: &EnvSpec) -> EnvConfig {
+        let mut params = spec.params.clone();
+        for (k, v) in &self.params {
+            params.entry(k.clone()).or_insert_with(|| v.clone());
+        }
+        EnvConfig {
+            id: self.id.clone(),
+            file: self.file.clone(),
+            params,
+        }
+    }
+
+    /// Completes the config of a run saved in `format` (before [`Self::RESOLVED_FORMAT`]) with
+    /// what it meant by the parameters it left out, as its env's registration says
+    /// ([`Registration::old_run_defaults`]): the Reacher of a format 1 or 2 run trained on
+    /// rapier, of a format 3 run on the chain engine. Any other config is unchanged.
+    pub fn complete_old_run(&mut self, format: u32) {
+        if format >= Self::RESOLVED_FORMAT || self.file.is_some() {
+            return;
+        }
+        if let Some(defaults) = lookup(&self.id).ok().and_then(|r| r.old_run_defaults) {
+            defaults(format, &mut self.params);
         }
     }
 

@@ -178,6 +178,12 @@ const HIGH_FIDELITY_BOUNDS: [(f64, f64); 24] = [
 /// the 15 cases that press the elbow's soft limit to 15 mm and 1% (reached 9.28 mm, 0.25%).
 #[test]
 fn reacher_on_rapier_tracks_reference() {
+    let options = ReacherOptions::default();
+    assert_eq!(
+        (options.engine, options.substeps),
+        (sacsim_envs::Engine::Rapier, REACHER_RAPIER_SUBSTEPS),
+        "the default Reacher is rapier at its usual substeps"
+    );
     let [clear, limit] = check_every_case(REACHER_RAPIER_SUBSTEPS, &DEFAULT_BOUNDS);
     assert!(clear.0 <= 5.0 && clear.1 <= 1.0, "{clear:?}");
     assert!(limit.0 <= 15.0 && limit.1 <= 1.0, "{limit:?}");
@@ -201,12 +207,11 @@ fn reacher_on_rapier_high_fidelity_tracks_reference() {
 /// last-stage quirk meets accelerations of thousands of rad/s^2), and every return to 0.02%
 /// (reached 0.008%).
 #[test]
-fn reacher_default_chain_engine_matches_the_reference() {
-    let options = ReacherOptions::default();
+fn reacher_chain_engine_matches_the_reference() {
+    let options = ReacherOptions::on(sacsim_envs::Engine::Chain);
     assert_eq!(
-        (options.engine, options.substeps),
-        (sacsim_envs::Engine::Chain, REACHER_CHAIN_SUBSTEPS),
-        "the default Reacher is the chain engine at the reference's 2 RK4 steps"
+        options.substeps, REACHER_CHAIN_SUBSTEPS,
+        "the chain engine at the reference's 2 RK4 steps"
     );
     let results = fidelity_with(options);
     assert_eq!(results.len(), 24, "the 24 recorded cases");

@@ -18,11 +18,14 @@ use sacsim_envs::EnvConfig;
 use crate::trainer::EnvFactory;
 use crate::{Adam, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Trainer};
 
-/// Format 3 is format 2's layout, written since the Reacher's default engine is the chain engine:
-/// a Reacher run of format 1 or 2 named no engine and ran on rapier, which loading pins. Format 2
-/// kept the environment's config apart from the algorithm's (and the action bounds); format 1
-/// (the first release) named the env inside the config and is converted on load.
-const FORMAT: u32 = 3;
+/// Format 4 is format 3's layout with every env parameter recorded resolved (defaults included),
+/// so a changed default never changes a saved run's physics. Formats 3 and 2 are the same
+/// layout, whose configs may leave parameters to the defaults of their time, which loading
+/// fills in ([`EnvConfig::complete_old_run`]: the Reacher of format 2 ran on rapier, of format 3
+/// on the chain engine). Format 2 kept the environment's config apart from the algorithm's (and
+/// the action bounds); format 1 (the first release) named the env inside the config and is
+/// converted on load.
+const FORMAT: u32 = EnvConfig::RESOLVED_FORMAT;
 const MODEL: &str = "model.safetensors";
 const OPTIMIZER: &str = "optimizer.safetensors";
 const REPLAY: &str = "replay.safetensors";
@@ -586,8 +589,8 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
         .format;
     let mut state: CheckpointState = match format {
         FORMAT => serde_json::from_slice(&text).map_err(corrupted)?,
-        // Format 2 is format 3's layout, written before the Reacher's default engine changed.
-        2 => {
+        // Formats 2 and 3 are format 4's layout, from before every parameter was recorded.
+        2 | 3 => {
             let mut state: CheckpointState = serde_json::from_slice(&text).map_err(corrupted)?;
             state.format = FORMAT;
             state
@@ -643,10 +646,8 @@ fn read_state(state_path: &Path) -> Result<CheckpointState, SacError> {
             ));
         }
     };
-    if format < 3
-        && let Some(env) = &mut state.env
-    {
-        env.pin_engine_of_runs_before_chain();
+    if let Some(env) = &mut state.env {
+        env.complete_old_run(format);
     }
     state
         .config

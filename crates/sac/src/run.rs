@@ -172,10 +172,9 @@ impl Run {
                 let trainer = Trainer::new(config.clone(), threads)?;
                 let spec = config.env.spec()?;
                 run_folder::create(&dir, force)?;
-                let resolved = RunConfig {
-                    env: config.env,
-                    sac: trainer.config().clone(),
-                };
+                let resolved = trainer
+                    .run_config()
+                    .expect("a trainer built from a run config");
                 run_folder::write_atomic(&dir.join(CONFIG), resolved.to_toml().as_bytes())?;
                 run_folder::write_env_record(&dir, &spec)?;
                 (trainer, dir, None)

@@ -44,7 +44,7 @@ pub const CONFIG: &str = "config.toml";
 /// The marker that makes a folder a sacsim run folder (and so replaceable by `--force`).
 pub const MARKER: &str = "run.json";
 /// The run-folder layout version written into the marker.
-pub const RUN_FORMAT: u32 = 3;
+pub const RUN_FORMAT: u32 = sacsim_envs::EnvConfig::RESOLVED_FORMAT;
 /// One row per logging interval.
 pub const METRICS: &str = "metrics.csv";
 /// One row per evaluation.
@@ -218,15 +218,13 @@ pub fn read_config(dir: &Path) -> Result<RunConfig> {
     })?;
     let mut config = RunConfig::from_toml(&text, &path.display().to_string())
         .with_context(|| format!("{}: invalid config", path.display()))?;
-    // A folder of a format before 3 (or of the first release, without a marker) trained its
-    // Reacher on rapier.
+    // A folder of a format before 4 (or of the first release, without a marker: format 1) may
+    // leave env parameters to defaults that have changed since.
     let format = std::fs::read(dir.join(MARKER))
         .ok()
         .and_then(|b| serde_json::from_slice::<Marker>(&b).ok())
         .map_or(1, |m| m.format);
-    if format < 3 {
-        config.env.pin_engine_of_runs_before_chain();
-    }
+    config.env.complete_old_run(format);
     Ok(config)
 }
 

@@ -264,8 +264,10 @@ impl Trainer {
     pub fn new(config: RunConfig, threads: usize) -> Result<Self, SacError> {
         let spec = config.env.spec()?;
         let fingerprint = sacsim_envs::EnvRecord::of(&spec).fingerprint();
+        // Saved resolved: a later change of a default cannot change this run's physics.
+        let env = config.env.resolved(&spec);
         let mut t = Self::with_factory(config.sac, threads, &move || spec.make())?;
-        t.env = Some(config.env);
+        t.env = Some(env);
         t.env_fingerprint = Some(fingerprint);
         Ok(t)
     }

@@ -304,11 +304,12 @@ fn bad_config_values_name_the_key() {
     assert_eq!(back, c);
 }
 
-/// A Reacher checkpoint written before the chain engine became the Reacher's default (format 2,
-/// naming no engine) trained on rapier: it loads with `engine = "rapier"`, and its run folder's
-/// config (marker format 2) says the same; a current one keeps the default.
+/// A checkpoint and a run folder record the Reacher's engine and substeps resolved (format 4),
+/// so a changed default never changes their physics. Older formats left them to the default of
+/// their time, which loading fills in: the chain engine at 2 RK4 steps for format 3, rapier at 6
+/// solver substeps for format 2 and for a first-release folder (no marker).
 #[test]
-fn reacher_runs_from_before_the_chain_engine_keep_rapier() {
+fn reacher_runs_keep_the_engine_they_were_trained_on() {
     let dir = tempdir("old-reacher");
     let mut sac = SacConfig::preset_of("reacher", Variant::Sac).unwrap();
     sac.hidden = vec![8, 8];
@@ -323,46 +324,68 @@ fn reacher_runs_from_before_the_chain_engine_keep_rapier() {
     let mut t = Trainer::new(run.clone(), 1).unwrap();
     t.run(u64::MAX, &mut ()).unwrap();
     let ck = t.save_checkpoint(&dir).unwrap();
-    let engine = |t: &Trainer| {
-        t.env_config()
-            .unwrap()
-            .params
-            .get("engine")
-            .map(|v| v.as_str().unwrap().to_string())
+    let physics = |env: &sacsim_envs::EnvConfig| {
+        (
+            env.params
+                .get("engine")
+                .map(|v| v.as_str().unwrap().to_string()),
+            env.params.get("substeps").and_then(|v| v.as_integer()),
+        )
     };
+    let of = |t: &Trainer| physics(t.env_config().unwrap());
+    let rapier = (Some("rapier".to_string()), Some(6));
+    let chain = (Some("chain".to_string()), Some(2));
     let now = Trainer::load_checkpoint(&ck, 1, None).unwrap();
-    assert_eq!(engine(&now), None, "a current checkpoint keeps the default");
+    assert_eq!(
+        of(&now),
+        rapier,
+        "a current checkpoint records the default resolved"
+    );
     let state = ck.join("state.json");
     let text = std::fs::read_to_string(&state).unwrap();
-    assert!(text.contains("\"format\": 3,"), "{}", &text[..200]);
-    std::fs::write(&state, text.replace("\"format\": 3,", "\"format\": 2,")).unwrap();
-    let old = Trainer::load_checkpoint(&ck, 1, None).unwrap();
-    assert_eq!(engine(&old).as_deref(), Some("rapier"));
-    assert!(old.env_config().unwrap().spec().is_ok());
+    assert!(text.contains("\"format\": 4,"), "{}", &text[..200]);
+    // The same checkpoint as older formats wrote it: the env table without the resolved keys.
+    let resolved = "\"env\": {\n    \"engine\": \"rapier\",\n    \"id\": \"reacher\",\n    \"substeps\": 6\n  }";
+    assert!(text.contains(resolved), "{text}");
+    let unresolved = text.replace(resolved, "\"env\": {\n    \"id\": \"reacher\"\n  }");
+    for (format, expected) in [(3, &chain), (2, &rapier)] {
+        std::fs::write(
+            &state,
+            unresolved.replace("\"format\": 4,", &format!("\"format\": {format},")),
+        )
+        .unwrap();
+        let old = Trainer::load_checkpoint(&ck, 1, None).unwrap();
+        assert_eq!(&of(&old), expected, "checkpoint format {format}");
+        assert!(old.env_config().unwrap().spec().is_ok());
+    }
 
-    // The run folder's config: pinned under a format-2 marker (or none), kept under format 3.
+    // The run folder's config, written as an older sacsim wrote it (no engine, no substeps).
     run_folder::write_atomic(&dir.join(run_folder::CONFIG), run.to_toml().as_bytes()).unwrap();
-    let pinned = |dir: &std::path::Path| {
-        run_folder::read_config(dir)
-            .unwrap()
-            .env
-            .params
-            .get("engine")
-            .map(|v| v.as_str().unwrap().to_string())
-    };
-    assert_eq!(
-        pinned(&dir).as_deref(),
-        Some("rapier"),
-        "no marker: the first release"
-    );
+    let read = |dir: &std::path::Path| physics(&run_folder::read_config(dir).unwrap().env);
+    assert_eq!(read(&dir), rapier, "no marker: the first release");
     run_folder::write_marker(&dir).unwrap();
-    assert_eq!(pinned(&dir), None);
     let marker = dir.join(run_folder::MARKER);
     let text = std::fs::read_to_string(&marker).unwrap();
-    std::fs::write(&marker, text.replace("\"format\": 3", "\"format\": 2")).unwrap();
-    assert_eq!(pinned(&dir).as_deref(), Some("rapier"));
+    assert!(text.contains("\"format\": 4"), "{text}");
+    for (format, expected) in [(3, &chain), (2, &rapier)] {
+        std::fs::write(
+            &marker,
+            text.replace("\"format\": 4", &format!("\"format\": {format}")),
+        )
+        .unwrap();
+        assert_eq!(&read(&dir), expected, "run folder format {format}");
+    }
+    // A format-3 folder that names its engine keeps it, at that engine's substeps of then.
+    let mut named = run.clone();
+    named
+        .env
+        .params
+        .insert("engine".into(), toml::Value::String("rapier".into()));
+    run_folder::write_atomic(&dir.join(run_folder::CONFIG), named.to_toml().as_bytes()).unwrap();
+    std::fs::write(&marker, text.replace("\"format\": 4", "\"format\": 3")).unwrap();
+    assert_eq!(read(&dir), rapier);
     // A pendulum run is never touched.
     let mut env = sacsim_envs::EnvConfig::id("pendulum");
-    env.pin_engine_of_runs_before_chain();
+    env.complete_old_run(2);
     assert!(env.params.is_empty());
 }

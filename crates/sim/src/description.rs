@@ -7,6 +7,7 @@ use quick_xml::events::{BytesStart, Event};
 use rapier3d_urdf::urdf_rs;
 
 use crate::UrdfError;
+pub use crate::math::Transform;
 
 /// The kind of a URDF joint that sacsim simulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,72 +37,6 @@ impl JointKind {
     pub fn is_movable(self) -> bool {
         self != JointKind::Fixed
     }
-}
-
-/// A rigid transform: translation in metres, rotation as a unit quaternion `[x, y, z, w]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Transform {
-    /// Translation (m).
-    pub translation: [f64; 3],
-    /// Unit quaternion `[x, y, z, w]`.
-    pub rotation: [f64; 4],
-}
-
-impl Transform {
-    /// The identity transform.
-    pub const IDENTITY: Transform = Transform {
-        translation: [0.0; 3],
-        rotation: [0.0, 0.0, 0.0, 1.0],
-    };
-
-    /// A URDF `<origin xyz rpy>`: fixed-axis roll, pitch, yaw, i.e. `Rz(yaw) Ry(pitch) Rx(roll)`.
-    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
-        let (sr, cr) = (rpy[0] / 2.0).sin_cos();
-        let (sp, cp) = (rpy[1] / 2.0).sin_cos();
-        let (sy, cy) = (rpy[2] / 2.0).sin_cos();
-        let rotation = [
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy,
-        ];
-        Transform {
-            translation: xyz,
-            rotation,
-        }
-    }
-
-    /// Rotates a vector by this transform's rotation.
-    pub fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
-        let [x, y, z, w] = self.rotation;
-        // v + 2 w (q x v) + 2 q x (q x v)
-        let q = [x, y, z];
-        let t = cross(q, v).map(|c| 2.0 * c);
-        let qt = cross(q, t);
-        [
-            v[0] + w * t[0] + qt[0],
-            v[1] + w * t[1] + qt[1],
-            v[2] + w * t[2] + qt[2],
-        ]
-    }
-
-    /// Maps a point from this transform's local frame to its parent frame.
-    pub fn transform_point(&self, p: [f64; 3]) -> [f64; 3] {
-        let r = self.rotate(p);
-        [
-            r[0] + self.translation[0],
-            r[1] + self.translation[1],
-            r[2] + self.translation[2],
-        ]
-    }
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 /// The shape of a link's visual geometry, in URDF's conventions (cylinders and capsules along
@@ -159,6 +94,11 @@ pub struct LinkInfo {
     pub name: String,
     /// Mass from `<inertial>` (kg); 0 when the link has none.
     pub mass: f64,
+    /// The `<inertial>` frame in the link frame: its translation is the centre of mass.
+    pub inertial_origin: Transform,
+    /// Inertia about the centre of mass in the `<inertial>` frame (kg m^2), row-major and
+    /// symmetric, from `ixx ixy ixz iyy iyz izz`.
+    pub inertia: [[f64; 3]; 3],
     /// Visual geometry, for rendering.
     pub visuals: Vec<Visual>,
 }
@@ -1106,9 +1046,16 @@ fn build(
                 if meshes == 1 { "y" } else { "ies" }
             ));
         }
+        let o = &l.inertial.origin;
         links.push(LinkInfo {
             name: l.name.clone(),
             mass: m,
+            inertial_origin: Transform::from_xyz_rpy(o.xyz.0, o.rpy.0),
+            inertia: [
+                [i.ixx, i.ixy, i.ixz],
+                [i.ixy, i.iyy, i.iyz],
+                [i.ixz, i.iyz, i.izz],
+            ],
             visuals,
         });
     }

@@ -90,6 +90,15 @@ pub enum UrdfError {
         /// What was wrong, naming the element.
         message: String,
     },
+    /// The description is valid but the chosen engine cannot simulate it, or the simulation
+    /// parameters are out of range.
+    #[error("{path}: {source}")]
+    Simulation {
+        /// The file.
+        path: PathBuf,
+        /// What the engine refused.
+        source: SimError,
+    },
     /// A value is out of its allowed range or an element is malformed.
     #[error("{path}: {element}: {message}")]
     Invalid {
@@ -114,6 +123,7 @@ impl UrdfError {
             | UrdfError::MissingLink { path, .. }
             | UrdfError::NotATree { path, .. }
             | UrdfError::Located { path, .. }
+            | UrdfError::Simulation { path, .. }
             | UrdfError::Invalid { path, .. } => Some(path),
         }
     }
@@ -175,6 +185,24 @@ pub enum SimError {
         kind: &'static str,
         /// The name asked for.
         name: String,
+    },
+    /// The engine has no position servos.
+    #[error(
+        "the {engine} engine has no position servos (use torque control, or engine = \"rapier\")"
+    )]
+    NoPositionServos {
+        /// The engine in use.
+        engine: crate::EngineKind,
+    },
+    /// A joint that the engine cannot accelerate: it moves no mass and has no armature.
+    #[error(
+        "joint name=\"{joint}\": moves no mass and has no armature, so the {engine} engine cannot accelerate it (give the links below it an <inertial>, or the joint a <sacsim:armature>)"
+    )]
+    Immovable {
+        /// The joint.
+        joint: String,
+        /// The engine in use.
+        engine: crate::EngineKind,
     },
     /// Simulation parameters out of range.
     #[error("simulation parameter {field} is {value}: expected {expected}")]

@@ -33,14 +33,16 @@
 //! geometry is kept only as a path for rendering (with a warning).
 #![warn(missing_docs)]
 
-mod chain;
 mod description;
+pub mod engine;
 mod error;
+mod math;
 mod simulation;
 
 pub use description::{
     Geometry, JointInfo, JointKind, LinkInfo, MAX_MAGNITUDE, MIN_GEAR, RobotDescription, SoftLimit,
     Transform, Visual, leaves_package, resolve_resource,
 };
+pub use engine::EngineKind;
 pub use error::{SimError, UrdfError};
 pub use simulation::{Engine, PositionServo, SimParameters, Simulation};

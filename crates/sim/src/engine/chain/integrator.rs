@@ -1,0 +1,80 @@
+//! The chain engine's forward dynamics (smooth acceleration, then the limits) and its RK4
+//! integrator, laid out as MuJoCo's `mj_RungeKutta`.
+
+use super::mass::{chol_solve, cholesky};
+use super::{Chain, Work};
+use crate::engine::Backend as _;
+
+impl Chain {
+    /// Joint accelerations at `(q, qd)` with controls `u` into `qdd`: MuJoCo's forward dynamics
+    /// with its soft joint limits.
+    /// `w.kin` must hold the kinematics of `q` unless `fresh`.
+    pub(super) fn acceleration(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        u: &[f64],
+        w: &mut Work,
+        qdd: &mut [f64],
+        fresh: bool,
+    ) {
+        let n = self.dof();
+        if fresh {
+            self.kinematics_into(q, &mut w.kin);
+        }
+        self.mass_matrix(w);
+        self.bias(qd, w);
+        for (i, d) in self.dofs.iter().enumerate() {
+            qdd[i] = d.gear * u[i] - d.damping * qd[i] - w.tau[i];
+        }
+        cholesky(&mut w.chol, &w.mass, n);
+        chol_solve(&w.chol, qdd, n);
+        self.limit_forces(q, qd, w, qdd);
+    }
+
+    /// Advances `substeps` RK4 steps of `dt / substeps` with controls `u` held.
+    pub(super) fn integrate(&mut self, u: &[f64], dt: f64, substeps: usize) {
+        let h = dt / substeps as f64;
+        let n = self.dof();
+        let mut w = std::mem::take(&mut self.work);
+        let mut stage_qd = std::mem::take(&mut self.stage_qd);
+        let mut stage_qdd = std::mem::take(&mut self.stage_qdd);
+        // MuJoCo's RK4 tableau: each stage starts from the step's start state.
+        const A: [f64; 3] = [0.5, 0.5, 1.0];
+        const B: [f64; 4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
+        for _ in 0..substeps {
+            self.q0.copy_from_slice(&self.q);
+            self.qd0.copy_from_slice(&self.qd);
+            stage_qd[0].copy_from_slice(&self.qd);
+            // The start state's kinematics are the current ones.
+            w.kin.clone_from(&self.kin);
+            self.acceleration(&self.q0, &self.qd0, u, &mut w, &mut stage_qdd[0], false);
+            for i in 1..4 {
+                // Only A[i][i-1] is non-zero.
+                let c = A[i - 1];
+                for k in 0..n {
+                    self.q[k] = self.q0[k] + stage_qd[i - 1][k] * c * h;
+                    stage_qd[i][k] = self.qd0[k] + stage_qdd[i - 1][k] * c * h;
+                }
+                let rest = &mut stage_qdd[i..];
+                self.acceleration(&self.q, &stage_qd[i], u, &mut w, &mut rest[0], true);
+            }
+            for k in 0..n {
+                let mut v = 0.0;
+                let mut a = 0.0;
+                for s in 0..4 {
+                    v += stage_qd[s][k] * B[s];
+                    a += stage_qdd[s][k] * B[s];
+                }
+                self.qd[k] = self.qd0[k] + a * h;
+                self.q[k] = self.q0[k] + v * h;
+            }
+            // The new state's kinematics, for link poses and the next first stage.
+            self.kinematics_into(&self.q, &mut w.kin);
+            std::mem::swap(&mut self.kin, &mut w.kin);
+        }
+        self.work = w;
+        self.stage_qd = stage_qd;
+        self.stage_qdd = stage_qdd;
+    }
+}

@@ -1,0 +1,116 @@
+//! The engine contract: every physics backend behind one face ([`Backend`]), chosen once by
+//! name ([`EngineKind`]), so that nothing above the backends branches on which one runs.
+//!
+//! A backend is built from a validated, engine-neutral [`crate::RobotDescription`] and the
+//! [`crate::SimParameters`]; it owns the state and the algorithm, and [`crate::Simulation`] in
+//! front of it validates every input and keeps time. What is particular to one engine (its
+//! integrator, its limit model, whether it has servos) is the backend's own.
+//!
+//! - [`rapier`]: a rapier multibody (f32, semi-implicit substeps, rapier's limits and joint
+//!   motors, sacsim's segmented soft limits on top). The product's engine.
+//! - [`chain`]: sacsim's reduced-coordinate engine for contact-free trees of hinges and
+//!   sliders (f64, MuJoCo's equations of motion, RK4 and soft limits): the reference.
+
+pub(crate) mod chain;
+pub(crate) mod rapier;
+
+use crate::{PositionServo, SimError, SimParameters, Transform};
+
+/// Which engine integrates a [`crate::Simulation`]: named once here, parsed once from options and
+/// files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EngineKind {
+    /// A rapier multibody: semi-implicit Euler substeps, rapier's hard limits and servos, and
+    /// sacsim's segmented soft limits on top (f32). The default.
+    #[default]
+    Rapier,
+    /// sacsim's own reduced-coordinate engine for kinematic trees (f64): MuJoCo's equations of
+    /// motion, its RK4 integrator and its soft joint limits (every limit is soft; one without
+    /// `<sacsim:soft_limit>` takes MuJoCo's defaults). No position servos. For MuJoCo-exact
+    /// dynamics of contact-free, torque-driven trees: fidelity checks and fast training.
+    Chain,
+}
+
+impl EngineKind {
+    /// Every engine, the default first.
+    pub const ALL: [EngineKind; 2] = [EngineKind::Rapier, EngineKind::Chain];
+
+    /// Every engine's name, the default first.
+    pub const NAMES: &'static [&'static str] = &["rapier", "chain"];
+
+    /// The name used in options and files: `rapier` or `chain`.
+    pub fn as_str(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// Parses [`Self::as_str`]'s names.
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|e| e.as_str() == name)
+    }
+
+    /// The names, for messages: `"rapier" or "chain"`.
+    pub fn expected() -> String {
+        let quoted: Vec<String> = Self::NAMES.iter().map(|n| format!("\"{n}\"")).collect();
+        quoted.join(" or ")
+    }
+
+    /// Whether the engine has position servos ([`crate::Simulation::set_position_servo`]).
+    pub fn has_position_servos(self) -> bool {
+        match self {
+            EngineKind::Rapier => true,
+            EngineKind::Chain => false,
+        }
+    }
+
+    /// Builds this engine's backend for `description` (validated) with `params` (validated).
+    pub(crate) fn build(
+        self,
+        description: &crate::RobotDescription,
+        params: &SimParameters,
+    ) -> Result<Box<dyn Backend>, SimError> {
+        Ok(match self {
+            EngineKind::Rapier => Box::new(rapier::RapierBackend::new(description, params)),
+            EngineKind::Chain => Box::new(
+                chain::Chain::new(description, params.gravity)?
+                    .with_steps(params.dt, params.substeps),
+            ),
+        })
+    }
+}
+
+impl std::fmt::Display for EngineKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One physics backend. Inputs arrive checked by [`crate::Simulation`] (lengths of one per DoF,
+/// finite values), so a backend only simulates.
+pub(crate) trait Backend: Send + Sync {
+    /// Number of degrees of freedom (movable joints).
+    fn dof(&self) -> usize;
+    /// Joint positions into `out` (file order of the movable joints).
+    fn q_into(&self, out: &mut [f64]);
+    /// Joint velocities into `out`.
+    fn qd_into(&self, out: &mut [f64]);
+    /// Sets joint positions and velocities and updates every link pose.
+    fn set_state(&mut self, q: &[f64], qd: &[f64]);
+    /// Advances one timestep with the joint controls held (effort `gear * control`).
+    fn step(&mut self, controls: &[f64]);
+    /// World pose of link `index` (file order).
+    fn link_pose(&self, index: usize) -> Transform;
+    /// World position of a point given in the frame of link `index`.
+    fn point_in_world(&self, index: usize, local: [f64; 3]) -> [f64; 3] {
+        self.link_pose(index).transform_point(local)
+    }
+    /// Kinetic energy of the links and armature plus gravitational potential energy (J).
+    fn mechanical_energy(&self) -> f64;
+    /// Puts joint `dof` under position control, or back to torque control with `None`.
+    fn set_position_servo(
+        &mut self,
+        dof: usize,
+        servo: Option<PositionServo>,
+    ) -> Result<(), SimError>;
+    /// Sets the servoed joints' targets (entries of other joints are ignored).
+    fn set_position_targets(&mut self, targets: &[f64]);
+}

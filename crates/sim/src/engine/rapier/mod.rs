@@ -1,0 +1,475 @@
+//! The rapier backend: a URDF robot as one rapier multibody with a fixed base (f32), torques
+//! applied for exactly one step, rapier's hard limits and implicit PD joint motors, and
+//! sacsim's segmented soft limits on top ([`soft_limit`]).
+
+mod soft_limit;
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use std::path::Path;
+
+use crate::engine::Backend;
+use crate::{
+    JointKind, PositionServo, RobotDescription, SimError, SimParameters, SoftLimit, Transform,
+};
+
+/// Where a movable joint lives inside the rapier multibody.
+#[derive(Debug, Clone, Copy)]
+struct DofSlot {
+    /// Multibody link index of the joint's child.
+    link: usize,
+    /// Index into the multibody's generalized coordinates.
+    assembly: usize,
+    /// Index into `coords()`: 3 for a hinge (angular x), 0 for a slider (linear x).
+    coord: usize,
+    gear: Real,
+    prismatic: bool,
+    child: RigidBodyHandle,
+    parent: RigidBodyHandle,
+    /// `[lower, upper]` position limits (infinite when unlimited).
+    limits: [f64; 2],
+    /// The joint's own viscous damping.
+    damping: Real,
+    /// A MuJoCo-style soft limit, with the joint's effective inertia `1 / (M^-1)_jj`.
+    soft: Option<(SoftLimit, f64)>,
+    /// Whether the joint is position-controlled by rapier's implicit PD motor.
+    motor: bool,
+}
+
+/// The rapier world of one robot and where each of its joints lives in it.
+pub(crate) struct RapierBackend {
+    /// Kept to rebuild the world after a non-finite state.
+    description: RobotDescription,
+    params: SimParameters,
+    world: PhysicsWorld,
+    multibody: Option<MultibodyJointHandle>,
+    slots: Vec<DofSlot>,
+    link_bodies: Vec<RigidBodyHandle>,
+    displacement: Vec<Real>,
+    /// Per joint, this segment's factor on its effort (below 1 while a soft limit is on).
+    effort_scale: Vec<Real>,
+    /// Whether any joint has a soft limit (then steps run in segments).
+    has_soft_limits: bool,
+}
+
+impl RapierBackend {
+    /// Builds the world of a validated description. The world takes one warm-up step
+    /// (rapier's first step scales torques) and is then put back to `q = 0`, `qd = 0`.
+    pub(crate) fn new(description: &RobotDescription, params: &SimParameters) -> Self {
+        let options = UrdfLoaderOptions {
+            create_colliders_from_collision_shapes: false,
+            create_colliders_from_visual_shapes: false,
+            apply_imported_mass_props: true,
+            make_roots_fixed: true,
+            squeeze_empty_fixed_links: false,
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            ..UrdfLoaderOptions::default()
+        };
+        let base = description
+            .path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .to_path_buf();
+        let robot = UrdfRobot::from_robot(&description.urdf, options, &base);
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(
+            params.gravity[0] as Real,
+            params.gravity[1] as Real,
+            params.gravity[2] as Real,
+        );
+        world.integration_parameters.dt = params.dt as Real;
+        world.integration_parameters.num_solver_iterations = params.substeps;
+        let handles = robot.insert_using_multibody_joints(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        for &h in &link_bodies {
+            if let Some(rb) = world.bodies.get_mut(h) {
+                rb.recompute_mass_properties_from_colliders(&world.colliders);
+            }
+        }
+        let multibody = handles.joints.iter().find_map(|j| j.joint);
+        let mut slots = Vec::new();
+        if let Some(mb_handle) = multibody {
+            let (mb, _) = world
+                .multibody_joints
+                .get_mut(mb_handle)
+                .expect("handle just inserted");
+            mb.forward_kinematics(&world.bodies, true);
+            mb.update_rigid_bodies(&mut world.bodies, true);
+            for (ji, joint) in description.joints.iter().enumerate() {
+                if !joint.kind.is_movable() {
+                    continue;
+                }
+                let h = &handles.joints[ji];
+                let link_id = world
+                    .multibody_joints
+                    .rigid_body_link(h.link2)
+                    .expect("every joint child is a multibody link")
+                    .id;
+                let (mb, _) = world.multibody_joints.get(mb_handle).expect("inserted");
+                let link = mb.link(link_id).expect("link of this multibody");
+                slots.push(DofSlot {
+                    link: link_id,
+                    assembly: link.assembly_id(),
+                    coord: if joint.kind == JointKind::Prismatic {
+                        0
+                    } else {
+                        3
+                    },
+                    gear: joint.gear as Real,
+                    prismatic: joint.kind == JointKind::Prismatic,
+                    child: h.link2,
+                    parent: h.link1,
+                    limits: [joint.lower, joint.upper],
+                    damping: joint.damping as Real,
+                    soft: joint.soft_limit.map(|s| (s, 0.0)),
+                    motor: false,
+                });
+            }
+            let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
+            let ndofs = mb.ndofs();
+            debug_assert_eq!(ndofs, slots.len());
+            // The URDF is the only source of damping: rapier's default of 0.1 per DoF is replaced.
+            mb.damping_mut().fill(0.0);
+            mb.armature_mut().fill(0.0);
+            mb.frictions_mut().fill(0.0);
+            for (slot, joint) in slots.iter().zip(description.movable_joints()) {
+                mb.armature_mut()[slot.assembly] = joint.armature as Real;
+            }
+            if slots.iter().any(|s| s.soft.is_some()) {
+                // A soft limit replaces rapier's hard one, and needs the joint's effective
+                // inertia 1 / (M^-1)_jj: read from the factored mass matrix of one step taken
+                // without damping, at the file's zero configuration.
+                for s in slots.iter().filter(|s| s.soft.is_some()) {
+                    let axes = if s.prismatic {
+                        JointAxesMask::LIN_X
+                    } else {
+                        JointAxesMask::ANG_X
+                    };
+                    let link = mb.link_mut(s.link).expect("link of this multibody");
+                    link.joint.data.limit_axes.remove(axes);
+                }
+                world.step();
+                let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
+                for s in slots.iter_mut() {
+                    if let Some((_, inertia)) = &mut s.soft {
+                        let mut e = nalgebra::DVector::<Real>::zeros(ndofs);
+                        e[s.assembly] = 1.0;
+                        mb.inv_augmented_mass().solve_mut(&mut e);
+                        *inertia = 1.0 / e[s.assembly] as f64;
+                    }
+                }
+            }
+            let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
+            for (slot, joint) in slots.iter().zip(description.movable_joints()) {
+                mb.damping_mut()[slot.assembly] = joint.damping as Real;
+            }
+        }
+        let dof = slots.len();
+        let has_soft_limits = slots.iter().any(|s| s.soft.is_some());
+        let mut backend = RapierBackend {
+            description: description.clone(),
+            params: *params,
+            world,
+            multibody,
+            slots,
+            link_bodies,
+            displacement: vec![0.0; dof],
+            effort_scale: vec![1.0; dof],
+            has_soft_limits,
+        };
+        let zeros = vec![0.0; dof];
+        backend.step(&zeros);
+        backend.set_state(&zeros, &zeros);
+        backend
+    }
+
+    fn multibody(&self) -> Option<&Multibody> {
+        self.multibody
+            .and_then(|h| self.world.multibody_joints.get(h))
+            .map(|(mb, _)| mb)
+    }
+
+    /// Whether every joint velocity is finite (read in place, without a buffer).
+    fn velocities_are_finite(&self) -> bool {
+        self.multibody().is_none_or(|mb| {
+            let v = mb.generalized_velocity();
+            self.slots.iter().all(|s| v[s.assembly].is_finite())
+        })
+    }
+
+    /// Replaces a rapier world whose state went non-finite (NaN cannot be displaced back, and
+    /// rapier keeps such bodies asleep) with a new one built from the same description and
+    /// parameters, keeping every joint's motor (servo gains and targets).
+    fn rebuild_world(&mut self) {
+        let mut fresh = RapierBackend::new(&self.description, &self.params);
+        if let (Some(old), Some(new)) = (self.multibody, fresh.multibody) {
+            let motors: Vec<GenericJoint> = {
+                let (mb, _) = self
+                    .world
+                    .multibody_joints
+                    .get(old)
+                    .expect("multibody exists");
+                self.slots
+                    .iter()
+                    .map(|s| mb.link(s.link).expect("link of this multibody").joint.data)
+                    .collect()
+            };
+            let (mb, _) = fresh
+                .world
+                .multibody_joints
+                .get_mut(new)
+                .expect("multibody exists");
+            for (slot, (data, old_slot)) in
+                fresh.slots.iter_mut().zip(motors.iter().zip(&self.slots))
+            {
+                mb.link_mut(slot.link)
+                    .expect("link of this multibody")
+                    .joint
+                    .data = *data;
+                slot.motor = old_slot.motor;
+            }
+        }
+        *self = fresh;
+    }
+
+    /// Replaces the user forces with this step's joint efforts (`gear * control`, scaled down
+    /// while a soft limit is on).
+    fn apply_efforts(&mut self, controls: &[f64]) {
+        for &h in &self.link_bodies {
+            if let Some(rb) = self.world.bodies.get_mut(h) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        let Some(h) = self.multibody else {
+            return;
+        };
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get(h)
+            .expect("multibody exists");
+        for (i, (s, &u)) in self.slots.iter().zip(controls).enumerate() {
+            if u == 0.0 {
+                continue;
+            }
+            let effort = s.gear * u as Real * self.effort_scale[i];
+            let Some(link) = mb.link(s.link) else {
+                continue;
+            };
+            // The joint frame in world: the parent side of the joint, as placed by the solver.
+            let parent_pose = self.world.bodies[s.parent].position();
+            let frame = parent_pose * link.joint.data.local_frame1;
+            let axis = frame.rotation * Vector::X;
+            if s.prismatic {
+                // Equal and opposite forces at the same point: no moment on upstream joints.
+                let point = frame.translation;
+                self.world.bodies[s.child].add_force_at_point(axis * effort, point, false);
+                self.world.bodies[s.parent].add_force_at_point(-axis * effort, point, false);
+            } else {
+                self.world.bodies[s.child].add_torque(axis * effort, false);
+                self.world.bodies[s.parent].add_torque(-axis * effort, false);
+            }
+        }
+    }
+
+    fn q(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.dof()];
+        self.q_into(&mut out);
+        out
+    }
+}
+
+impl Backend for RapierBackend {
+    fn dof(&self) -> usize {
+        self.slots.len()
+    }
+
+    fn q_into(&self, out: &mut [f64]) {
+        if let Some(mb) = self.multibody() {
+            for (o, s) in out.iter_mut().zip(&self.slots) {
+                *o = mb
+                    .link(s.link)
+                    .map_or(0.0, |l| l.joint.coords()[s.coord] as f64);
+            }
+        }
+    }
+
+    fn qd_into(&self, out: &mut [f64]) {
+        if let Some(mb) = self.multibody() {
+            let v = mb.generalized_velocity();
+            for (o, s) in out.iter_mut().zip(&self.slots) {
+                *o = v[s.assembly] as f64;
+            }
+        }
+    }
+
+    fn set_state(&mut self, q: &[f64], qd: &[f64]) {
+        let mut current = self.q();
+        if !(current.iter().all(|v| v.is_finite()) && self.velocities_are_finite()) {
+            self.rebuild_world();
+            current = self.q();
+        }
+        let Some(h) = self.multibody else {
+            return;
+        };
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        // Two displacements, -q_current then +q, so the coordinates become exactly q (one
+        // displacement of q - q_current would round).
+        self.displacement.iter_mut().for_each(|d| *d = 0.0);
+        for (i, s) in self.slots.iter().enumerate() {
+            self.displacement[s.assembly] = -(current[i] as Real);
+        }
+        mb.apply_displacements(&self.displacement);
+        for (i, s) in self.slots.iter().enumerate() {
+            self.displacement[s.assembly] = q[i] as Real;
+        }
+        mb.apply_displacements(&self.displacement);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for (i, s) in self.slots.iter().enumerate() {
+                v[s.assembly] = qd[i] as Real;
+            }
+        }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+    }
+
+    fn step(&mut self, controls: &[f64]) {
+        if self.has_soft_limits {
+            self.step_with_soft_limits(controls);
+        } else {
+            self.apply_efforts(controls);
+            self.world.step();
+        }
+    }
+
+    fn link_pose(&self, index: usize) -> Transform {
+        let p = self.world.bodies[self.link_bodies[index]].position();
+        Transform {
+            translation: [
+                p.translation.x as f64,
+                p.translation.y as f64,
+                p.translation.z as f64,
+            ],
+            rotation: [
+                p.rotation.x as f64,
+                p.rotation.y as f64,
+                p.rotation.z as f64,
+                p.rotation.w as f64,
+            ],
+        }
+    }
+
+    fn mechanical_energy(&self) -> f64 {
+        let Some(mb) = self.multibody() else {
+            return 0.0;
+        };
+        let qd = mb.generalized_velocity();
+        let g = self.params.gravity;
+        let mut energy = 0.0;
+        for link in mb.links() {
+            let rb = &self.world.bodies[link.rigid_body_handle()];
+            let mprops = &rb.mass_properties().local_mprops;
+            let mass = mprops.mass() as f64;
+            if mass == 0.0 {
+                continue;
+            }
+            let jac = mb.body_jacobian(link.link_id());
+            let vel = jac * qd;
+            let v = [vel[0] as f64, vel[1] as f64, vel[2] as f64];
+            let w = Vector::new(vel[3], vel[4], vel[5]);
+            let frame = rb.position().rotation * mprops.principal_inertia_local_frame;
+            let w_local = frame.inverse() * w;
+            let inertia = mprops.principal_inertia();
+            let rot = 0.5
+                * ((inertia.x * w_local.x * w_local.x
+                    + inertia.y * w_local.y * w_local.y
+                    + inertia.z * w_local.z * w_local.z) as f64);
+            let trans = 0.5 * mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            let com = rb.center_of_mass();
+            let pot = -mass * (g[0] * com.x as f64 + g[1] * com.y as f64 + g[2] * com.z as f64);
+            energy += rot + trans + pot;
+        }
+        let armature = mb.armature();
+        for i in 0..qd.len() {
+            energy += 0.5 * (armature[i] * qd[i] * qd[i]) as f64;
+        }
+        energy
+    }
+
+    fn set_position_servo(
+        &mut self,
+        dof: usize,
+        servo: Option<PositionServo>,
+    ) -> Result<(), SimError> {
+        let Some(h) = self.multibody else {
+            return Ok(());
+        };
+        let slot = &mut self.slots[dof];
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        let axis = if slot.prismatic {
+            JointAxis::LinX
+        } else {
+            JointAxis::AngX
+        };
+        let link = mb.link_mut(slot.link).expect("link of this multibody");
+        let data = &mut link.joint.data;
+        match servo {
+            Some(s) => {
+                data.set_motor_model(axis, MotorModel::ForceBased);
+                data.set_motor(axis, 0.0, 0.0, s.stiffness as Real, s.damping as Real);
+                data.set_motor_max_force(
+                    axis,
+                    if s.max_force.is_finite() {
+                        s.max_force as Real
+                    } else {
+                        Real::MAX
+                    },
+                );
+                slot.motor = true;
+            }
+            None => {
+                data.motor_axes.remove(axis.into());
+                slot.motor = false;
+            }
+        }
+        Ok(())
+    }
+
+    fn set_position_targets(&mut self, targets: &[f64]) {
+        let Some(h) = self.multibody else {
+            return;
+        };
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(h)
+            .expect("multibody exists");
+        for (s, &t) in self.slots.iter().zip(targets) {
+            if !s.motor {
+                continue;
+            }
+            let i = if s.prismatic {
+                JointAxis::LinX
+            } else {
+                JointAxis::AngX
+            } as usize;
+            let link = mb.link_mut(s.link).expect("link of this multibody");
+            link.joint.data.motors[i].target_pos = t as Real;
+        }
+    }
+}
