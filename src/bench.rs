@@ -82,7 +82,7 @@ fn single_env_rate(e: &mut dyn sacsim_envs::Env, repeats: usize) -> f64 {
 /// `--set env.KEY=VALUE` and (for reacher) `--substeps` set parameters.
 fn bench_env_configs(args: &BenchArgs, all: bool) -> Result<Vec<EnvConfig>> {
     let mut configs = match (&args.env_file, &args.env) {
-        (Some(f), _) => vec![crate::train::env_file_config(f, "--env-file")?],
+        (Some(f), _) => vec![crate::cli::env_file_config(f, "--env-file")?],
         (None, Some(id)) => vec![EnvConfig::id(
             sacsim_envs::lookup(id)
                 .with_context(|| format!("--env {id}"))?
@@ -94,17 +94,14 @@ fn bench_env_configs(args: &BenchArgs, all: bool) -> Result<Vec<EnvConfig>> {
             .collect(),
         (None, None) => vec![EnvConfig::id("pendulum")],
     };
+    let (env_sets, _) = crate::cli::split_sets(&args.set)?;
     for c in &mut configs {
-        for kv in &args.set {
-            if let Some((k, v)) = kv.split_once('=')
-                && let Some(p) = k.trim().strip_prefix("env.")
-            {
-                c.params
-                    .insert(p.to_string(), crate::train::toml_value(v.trim()));
-            }
+        for (k, v) in &env_sets {
+            c.params.insert(k.clone(), crate::cli::toml_value(v));
         }
+        // `--substeps` goes to every env that takes a `substeps` parameter.
         if let Some(n) = args.substeps
-            && c.id == "reacher"
+            && c.spec()?.physics.contains_key("substeps")
         {
             c.params
                 .insert("substeps".into(), toml::Value::Integer(n as i64));
@@ -450,108 +447,125 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// Cases whose reference elbow reaches this (rad) press against the ±3.0 rad limit.
-const LIMIT_ELBOW: f64 = 2.9;
-
+/// Every env that declares a fidelity measure against recorded cases (`--env` picks one), at
+/// each setting of its sweep (or `--substeps`): per case the mean and largest error and the
+/// return against the reference's, the worst figures of the easy and the hard cases, and the
+/// cost of one env step.
 fn bench_fidelity(args: &BenchArgs) -> Result<()> {
-    use sacsim_envs::golden::{REACHER_V5_MUJOCO_CASES, ReacherFile, reacher_fidelity};
+    let mut measured = 0;
+    for registration in sacsim_envs::registrations() {
+        let Some(reference) = registration.reference else {
+            continue;
+        };
+        let Some(measure) = reference.fidelity else {
+            continue;
+        };
+        if let Some(id) = &args.env
+            && !sacsim_envs::lookup(id)
+                .with_context(|| format!("--env {id}"))?
+                .id
+                .eq(&registration.id)
+        {
+            continue;
+        }
+        measured += 1;
+        fidelity_of(args, &registration.id, &reference, measure)?;
+    }
+    if measured == 0 {
+        bail!(
+            "--env {}: it declares no fidelity measure against recorded cases",
+            args.env.as_deref().unwrap_or("")
+        );
+    }
+    Ok(())
+}
+
+fn fidelity_of(
+    args: &BenchArgs,
+    id: &str,
+    reference: &sacsim_envs::golden::Reference,
+    measure: sacsim_envs::golden::FidelityFn,
+) -> Result<()> {
     let (text, source) = match &args.cases {
         Some(path) => (
             std::fs::read_to_string(path)
                 .with_context(|| format!("--cases {}: cannot read the file", path.display()))?,
             path.display().to_string(),
         ),
-        None => (
-            REACHER_V5_MUJOCO_CASES.to_string(),
-            "the 24 built-in MuJoCo Reacher-v5 cases".to_string(),
-        ),
+        None => (reference.cases.to_string(), reference.source.to_string()),
     };
-    let file: ReacherFile = serde_json::from_str(&text)
-        .with_context(|| format!("--cases {source}: not a file of Reacher cases"))?;
-    let engine = sacsim_envs::EngineKind::parse(
-        args.engine
-            .as_deref()
-            .unwrap_or(sacsim_envs::EngineKind::default().as_str()),
-    )
-    .expect("clap checks the engine");
-    let settings = match (args.substeps, engine) {
-        (Some(0), _) => bail!("--substeps 0: expected at least 1"),
-        (Some(n), _) => vec![n],
-        (None, sacsim_envs::EngineKind::Rapier) => vec![2, 4, 6, 8, 12, 16],
-        (None, sacsim_envs::EngineKind::Chain) => vec![1, 2, 4],
+    // The physics options are the env's own parameters, passed through.
+    let mut params = sacsim_envs::EnvParams::new();
+    if let Some(e) = &args.engine {
+        params.insert("engine".into(), toml::Value::String(e.clone()));
+    }
+    let settings = match args.substeps {
+        Some(0) => bail!("--substeps 0: expected at least 1"),
+        Some(n) => vec![n],
+        None => (reference.sweep)(&params)?,
     };
+    let soft_limit = args.solref.map(|[tc, dr]| sacsim_envs::SoftLimit {
+        timeconst: tc,
+        dampratio: dr,
+        ..sacsim_envs::SoftLimit::default()
+    });
+    let [easy, hard] = reference.groups;
     for substeps in settings {
-        let elbow_soft_limit = args.solref.map(|[tc, dr]| sacsim_envs::SoftLimit {
-            timeconst: tc,
-            dampratio: dr,
-            ..sacsim_envs::SoftLimit::default()
-        });
-        let options = sacsim_envs::ReacherOptions {
-            substeps,
-            elbow_soft_limit,
-            engine,
-        };
-        // (mean error mm, return error %) worst of the clear and of the limit cases.
+        params.insert("substeps".into(), toml::Value::Integer(substeps as i64));
+        let (rows, label) =
+            measure(&text, &params, soft_limit).with_context(|| format!("--cases {source}"))?;
+        if !args.json {
+            println!("{id} on {label}, against {source}:");
+            println!(
+                "case  {:>9}  mean error  max error  return (sacsim vs reference)",
+                reference.detail
+            );
+        }
+        // (mean error mm, return error %) worst of the easy and of the hard cases.
         let mut worst = [(0.0f64, 0.0f64); 2];
         let mut count = [0usize; 2];
-        if !args.json {
-            let limit = match args.solref {
-                Some([tc, dr]) => format!("elbow solref {tc} {dr} (MuJoCo's default solimp)"),
-                None if engine == sacsim_envs::EngineKind::Chain => {
-                    "elbow limit with MuJoCo's default solref and solimp".to_string()
-                }
-                None => "elbow limit as in reacher.urdf".to_string(),
-            };
-            let engine = engine.as_str();
-            println!(
-                "reacher on {engine}, {substeps} substeps per 0.02 s step, {limit}, against {source}:"
-            );
-            println!("case  elbow max  mean error  max error  return (sacsim vs reference)");
-        }
-        for (i, case) in file.cases.iter().enumerate() {
-            let f = reacher_fidelity(case, options)
-                .with_context(|| format!("--cases {source}: case {i}"))?;
-            let limit = f.reference_max_elbow >= LIMIT_ELBOW;
-            let (mean_mm, ret_pct) = (f.mean_tip_error * 1e3, f.relative_return_error() * 100.0);
-            let w = &mut worst[limit as usize];
+        for (i, f) in rows.iter().enumerate() {
+            let (mean_mm, ret_pct) = (f.mean_error * 1e3, f.relative_return_error() * 100.0);
+            let w = &mut worst[f.hard as usize];
             w.0 = w.0.max(mean_mm);
             w.1 = w.1.max(ret_pct);
-            count[limit as usize] += 1;
+            count[f.hard as usize] += 1;
             if args.json {
                 println!(
                     "{}",
-                    json!({"engine": engine.as_str(), "substeps": substeps, "case": i, "limit": limit,
-                        "reference_max_elbow": f.reference_max_elbow,
-                        "mean_tip_error_m": f.mean_tip_error, "max_tip_error_m": f.max_tip_error,
+                    json!({"env": id, "physics": label, "substeps": substeps, "case": i, hard: f.hard,
+                        "detail": f.detail, "mean_error_m": f.mean_error, "max_error_m": f.max_error,
                         "return": f.episode_return, "reference_return": f.reference_return})
                 );
             } else {
                 println!(
                     "{i:4}  {:9.2}  {mean_mm:7.2} mm  {:6.2} mm  {:.3} vs {:.3} ({ret_pct:.2}%){}",
-                    f.reference_max_elbow,
-                    f.max_tip_error * 1e3,
+                    f.detail,
+                    f.max_error * 1e3,
                     f.episode_return,
                     f.reference_return,
-                    if limit { "  limit" } else { "" }
+                    if f.hard {
+                        format!("  {hard}")
+                    } else {
+                        String::new()
+                    }
                 );
             }
         }
-        let mut env: Box<dyn sacsim_envs::Env> = Box::new(sacsim_envs::TimeLimit::new(
-            sacsim_envs::Reacher::new(options)?,
-            sacsim_envs::REACHER_MAX_EPISODE_STEPS,
-        ));
+        let mut env = sacsim_envs::spec(id, &params)?.make()?;
         let us = 1e6 / single_env_rate(env.as_mut(), args.repeats);
         if args.json {
             println!(
                 "{}",
-                json!({"engine": engine.as_str(), "substeps": substeps, "solref": args.solref, "clear_cases": count[0], "limit_cases": count[1],
-                    "clear_worst_mean_mm": worst[0].0, "clear_worst_return_pct": worst[0].1,
-                    "limit_worst_mean_mm": worst[1].0, "limit_worst_return_pct": worst[1].1,
+                json!({"env": id, "physics": label, "substeps": substeps, "solref": args.solref,
+                    format!("{easy}_cases"): count[0], format!("{hard}_cases"): count[1],
+                    format!("{easy}_worst_mean_mm"): worst[0].0, format!("{easy}_worst_return_pct"): worst[0].1,
+                    format!("{hard}_worst_mean_mm"): worst[1].0, format!("{hard}_worst_return_pct"): worst[1].1,
                     "us_per_env_step": us})
             );
         } else {
             println!(
-                "substeps {substeps}: {} clear cases: worst mean error {:.2} mm, worst return error {:.2}%; {} limit cases: worst mean error {:.2} mm, worst return error {:.2}%; {us:.1} us per env step (one env, median of {})",
+                "substeps {substeps}: {} {easy} cases: worst mean error {:.2} mm, worst return error {:.2}%; {} {hard} cases: worst mean error {:.2} mm, worst return error {:.2}%; {us:.1} us per env step (one env, median of {})",
                 count[0], worst[0].0, worst[0].1, count[1], worst[1].0, worst[1].1, args.repeats
             );
         }

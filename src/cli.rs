@@ -1,6 +1,9 @@
 //! The command line: every subcommand's arguments, with their defaults and help.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use sacsim_envs::EnvConfig;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
@@ -225,8 +228,8 @@ pub struct BenchArgs {
     /// `learn`: episodes of the final evaluation.
     #[arg(long, default_value_t = 100)]
     pub final_episodes: usize,
-    /// `envs`: Reacher substeps [default: 6 on rapier, 2 on chain]; `fidelity`: the one setting
-    /// to measure [default: each of 2, 4, 6, 8, 12, 16 on rapier, 1, 2, 4 on chain].
+    /// `envs`: substeps of every env that takes them [default: each env's own]; `fidelity`: the
+    /// one setting to measure [default: each of 2, 4, 6, 8, 12, 16 on rapier, 1, 2, 4 on chain].
     #[arg(long)]
     pub substeps: Option<usize>,
     /// `fidelity`: replace the elbow soft limit's solref of reacher.urdf by TIMECONST,DAMPRATIO
@@ -290,5 +293,52 @@ fn parse_solref(s: &str) -> Result<[f64; 2], String> {
         _ => Err(format!(
             "'{s}': expected two numbers TIMECONST,DAMPRATIO, both > 0, such as 0.02,1"
         )),
+    }
+}
+
+/// An env spec file given on the command line, made absolute so the run folder works from any
+/// directory.
+pub fn env_file_config(path: &Path, flag: &str) -> Result<EnvConfig> {
+    let abs = std::fs::canonicalize(path)
+        .with_context(|| format!("{flag} {}: cannot read the file", path.display()))?;
+    let spec = sacsim_envs::load_spec_file(&abs, &Default::default())
+        .with_context(|| format!("{flag} {}", path.display()))?;
+    Ok(EnvConfig {
+        id: spec.id,
+        file: Some(abs),
+        params: Default::default(),
+    })
+}
+
+/// `KEY=VALUE` pairs.
+pub type Pairs = Vec<(String, String)>;
+
+/// Splits `--set` values into env parameters (`env.KEY=VALUE`) and algorithm keys.
+pub fn split_sets(sets: &[String]) -> Result<(Pairs, Pairs)> {
+    let mut env = Vec::new();
+    let mut sac = Vec::new();
+    for kv in sets {
+        let (k, v) = kv
+            .split_once('=')
+            .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
+        let (k, v) = (k.trim().to_string(), v.trim().to_string());
+        match k.strip_prefix("env.") {
+            Some(p) => env.push((p.to_string(), v)),
+            None => sac.push((k, v)),
+        }
+    }
+    Ok((env, sac))
+}
+
+/// A command-line value as TOML: an integer, a float, a boolean, or else a string.
+pub fn toml_value(text: &str) -> toml::Value {
+    if let Ok(i) = text.parse::<i64>() {
+        toml::Value::Integer(i)
+    } else if let Ok(f) = text.parse::<f64>() {
+        toml::Value::Float(f)
+    } else if let Ok(b) = text.parse::<bool>() {
+        toml::Value::Boolean(b)
+    } else {
+        toml::Value::String(text.to_string())
     }
 }

@@ -1,8 +1,6 @@
-//! `sacsim rollout`: replay recorded cases on sacsim's environments.
+//! `sacsim rollout`: replay recorded cases on the environment that declares them.
 
 use anyhow::{Context, Result};
-use sacsim_envs::golden::{self, PendulumFile, ReacherFile};
-use sacsim_envs::{EngineKind, ReacherOptions};
 
 use crate::cli::RolloutArgs;
 
@@ -10,58 +8,31 @@ pub fn run(args: RolloutArgs) -> Result<i32> {
     let path = &args.cases;
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("--cases {}: cannot read the file", path.display()))?;
-    let version = env!("CARGO_PKG_VERSION");
-    let id = sacsim_envs::lookup(&args.env)
-        .with_context(|| format!("--env {}", args.env))?
-        .id;
-    let out = match id.as_str() {
-        "pendulum" => {
-            let file: PendulumFile = serde_json::from_str(&text).with_context(|| {
-                format!("--cases {}: not a Pendulum cases file", path.display())
-            })?;
-            let cases = file
-                .cases
-                .iter()
-                .enumerate()
-                .map(|(i, c)| golden::rollout_pendulum(c).with_context(|| format!("case {i}")))
-                .collect::<Result<Vec<_>>>()?;
-            serde_json::to_string_pretty(&PendulumFile {
-                source: format!("sacsim {version} Pendulum"),
-                note: format!("replay of {}", path.display()),
-                cases,
-            })?
-        }
-        "reacher" => {
-            let file: ReacherFile = serde_json::from_str(&text)
-                .with_context(|| format!("--cases {}: not a Reacher cases file", path.display()))?;
-            let engine = EngineKind::parse(
-                args.engine
-                    .as_deref()
-                    .unwrap_or(EngineKind::default().as_str()),
-            )
-            .expect("clap checks the engine");
-            let mut options = ReacherOptions::on(engine);
-            options.substeps = args.substeps.unwrap_or(options.substeps);
-            let substeps = options.substeps;
-            let cases = file
-                .cases
-                .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    golden::rollout_reacher(c, options).with_context(|| format!("case {i}"))
-                })
-                .collect::<Result<Vec<_>>>()?;
-            serde_json::to_string_pretty(&ReacherFile {
-                source: format!(
-                    "sacsim {version} Reacher ({}, {substeps} substeps per 0.02 s)",
-                    engine.as_str()
-                ),
-                note: format!("replay of {}", path.display()),
-                cases,
-            })?
-        }
-        other => anyhow::bail!("--env {other}: recorded cases exist for pendulum and reacher only"),
+    let registration =
+        sacsim_envs::lookup(&args.env).with_context(|| format!("--env {}", args.env))?;
+    let Some(reference) = registration.reference else {
+        let with: Vec<String> = sacsim_envs::registrations()
+            .into_iter()
+            .filter(|r| r.reference.is_some())
+            .map(|r| r.id)
+            .collect();
+        anyhow::bail!(
+            "--env {}: it declares no recorded cases (these do: {})",
+            registration.id,
+            with.join(", ")
+        );
     };
+    // The physics options are the env's own parameters, passed through.
+    let mut params = sacsim_envs::EnvParams::new();
+    if let Some(e) = &args.engine {
+        params.insert("engine".into(), toml::Value::String(e.clone()));
+    }
+    if let Some(n) = args.substeps {
+        params.insert("substeps".into(), toml::Value::Integer(n as i64));
+    }
+    let note = format!("replay of {}", path.display());
+    let (out, _) = (reference.rollout)(&text, &params, &note)
+        .with_context(|| format!("--env {} --cases {}", registration.id, path.display()))?;
     println!("{out}");
     Ok(0)
 }

@@ -12,57 +12,10 @@ use sacsim_sac::{
     latest_checkpoint,
 };
 
-use crate::cli::{TrainArgs, VariantName};
+use crate::cli::{TrainArgs, VariantName, env_file_config, split_sets, toml_value};
 use crate::plots;
 use crate::progress::Progress;
 use crate::run_dir::{self, CONFIG, METRICS};
-
-/// An env spec file given on the command line, made absolute so the run folder works from any
-/// directory.
-pub fn env_file_config(path: &Path, flag: &str) -> Result<EnvConfig> {
-    let abs = std::fs::canonicalize(path)
-        .with_context(|| format!("{flag} {}: cannot read the file", path.display()))?;
-    let spec = sacsim_envs::load_spec_file(&abs, &Default::default())
-        .with_context(|| format!("{flag} {}", path.display()))?;
-    Ok(EnvConfig {
-        id: spec.id,
-        file: Some(abs),
-        params: Default::default(),
-    })
-}
-
-/// `KEY=VALUE` pairs.
-type Pairs = Vec<(String, String)>;
-
-/// Splits `--set` values into env parameters (`env.KEY=VALUE`) and algorithm keys.
-fn split_sets(sets: &[String]) -> Result<(Pairs, Pairs)> {
-    let mut env = Vec::new();
-    let mut sac = Vec::new();
-    for kv in sets {
-        let (k, v) = kv
-            .split_once('=')
-            .with_context(|| format!("--set {kv}: expected KEY=VALUE"))?;
-        let (k, v) = (k.trim().to_string(), v.trim().to_string());
-        match k.strip_prefix("env.") {
-            Some(p) => env.push((p.to_string(), v)),
-            None => sac.push((k, v)),
-        }
-    }
-    Ok((env, sac))
-}
-
-/// A command-line value as TOML: an integer, a float, a boolean, or else a string.
-pub fn toml_value(text: &str) -> toml::Value {
-    if let Ok(i) = text.parse::<i64>() {
-        toml::Value::Integer(i)
-    } else if let Ok(f) = text.parse::<f64>() {
-        toml::Value::Float(f)
-    } else if let Ok(b) = text.parse::<bool>() {
-        toml::Value::Boolean(b)
-    } else {
-        toml::Value::String(text.to_string())
-    }
-}
 
 /// The env and its preset from `--env`/`--env-file`, then `--config`, then the typed flags,
 /// then every `--set`.

@@ -939,3 +939,104 @@ fn first_release_run_folders_still_load() {
     let e = fails(tmp.path(), &["eval", "run", "--checkpoint", "300"]);
     assert!(e.contains("format 99"), "{e}");
 }
+
+/// Writes a Reacher run folder back as a sacsim of format `format` wrote it: `config.toml`'s
+/// `[env]`, the checkpoint's env table and both format numbers, with the engine and substeps left
+/// to the default of the time (edited as text, as the files are).
+fn as_unresolved_reacher_run(run: &std::path::Path, step: &str, format: u32) {
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    let start = config.find("[env]").unwrap();
+    let end = start + config[start..].find("\n\n").unwrap();
+    std::fs::write(
+        run.join("config.toml"),
+        format!(
+            "{}[env]\nid = \"reacher\"{}",
+            &config[..start],
+            &config[end..]
+        ),
+    )
+    .unwrap();
+    let state_path = run.join(format!("checkpoints/{step}/state.json"));
+    let text = std::fs::read_to_string(&state_path).unwrap();
+    let start = text.find("  \"env\": {").unwrap();
+    let end = start + text[start..].find("},\n").unwrap() + 3;
+    let text = format!(
+        "{}  \"env\": {{\n    \"id\": \"reacher\"\n  }},\n{}",
+        &text[..start],
+        &text[end..]
+    );
+    assert!(text.contains("\"format\": 4,"), "{text}");
+    std::fs::write(
+        &state_path,
+        text.replace("\"format\": 4,", &format!("\"format\": {format},")),
+    )
+    .unwrap();
+    let marker = std::fs::read_to_string(run.join("run.json")).unwrap();
+    assert!(marker.contains("\"format\": 4"), "{marker}");
+    std::fs::write(
+        run.join("run.json"),
+        marker.replace("\"format\": 4", &format!("\"format\": {format}")),
+    )
+    .unwrap();
+}
+
+/// A Reacher run folder records its engine and substeps (format 4). One of format 3, which
+/// named no engine, was trained on the chain engine (the default of its time) and evaluates on
+/// it, with the returns of the build that wrote it; one of format 2 was trained on rapier. Read
+/// as the other format, the same folder is refused: its record says which physics it trained on.
+#[test]
+fn reacher_run_folders_of_every_format_keep_their_engine() {
+    let tmp = TempDir::new("reacher-formats");
+    for (engine, format, other) in [("chain", 3, 2), ("rapier", 2, 3)] {
+        let out = format!("run-{engine}");
+        train_tiny(
+            tmp.path(),
+            &out,
+            &[
+                "--env",
+                "reacher",
+                "--set",
+                &format!("env.engine={engine}"),
+                "--steps",
+                "300",
+                "--set",
+                "checkpoint_interval=300",
+            ],
+        );
+        let run = tmp.path().join(&out);
+        let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+        assert!(
+            config.contains(&format!("engine = \"{engine}\"")) && config.contains("substeps = "),
+            "the engine and its substeps are recorded: {config}"
+        );
+        let eval = |what: &str| -> serde_json::Value {
+            serde_json::from_str(
+                ok(tmp.path(), &["eval", &out, "--episodes", "3", "--json"]).trim(),
+            )
+            .unwrap_or_else(|e| panic!("{what}: {e}"))
+        };
+        let written = eval("as written");
+        as_unresolved_reacher_run(&run, "step-000000300", format);
+        let old = eval("as an old format");
+        assert_eq!(
+            old["mean_return"], written["mean_return"],
+            "format {format} on {engine}"
+        );
+        assert_eq!(old["min_return"], written["min_return"]);
+        // The same files under the other old format mean the other engine: refused, naming it.
+        for file in ["run.json", "checkpoints/step-000000300/state.json"] {
+            let path = run.join(file);
+            let text = std::fs::read_to_string(&path).unwrap();
+            std::fs::write(
+                &path,
+                text.replace(
+                    &format!("\"format\": {format}"),
+                    &format!("\"format\": {other}"),
+                ),
+            )
+            .unwrap();
+        }
+        let e = fails(tmp.path(), &["eval", &out, "--episodes", "3"]);
+        assert!(e.contains("engine") && e.contains(engine), "{e}");
+    }
+}

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Env, EnvError, Pendulum, Reacher, ReacherOptions};
+use crate::{Env, EnvError, EnvParams, Pendulum, Reacher, ReacherOptions, SoftLimit};
 
 /// A file of Pendulum cases.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -37,6 +37,9 @@ pub struct PendulumCase {
 /// The 24 Reacher-v5 trajectories recorded from MuJoCo that sacsim's Reacher is measured
 /// against (`sacsim bench fidelity`, the golden tests), as JSON ([`ReacherFile`]).
 pub const REACHER_V5_MUJOCO_CASES: &str = include_str!("../tests/data/reacher_v5_mujoco.json");
+
+/// The Pendulum-v1 trajectories recorded from Gymnasium, as JSON ([`PendulumFile`]).
+pub const PENDULUM_V1_CASES: &str = include_str!("../tests/data/pendulum_v1.json");
 
 /// A file of Reacher cases.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -189,3 +192,172 @@ pub fn reacher_fidelity(
             .fold(0.0, f64::max),
     })
 }
+
+/// How one recorded case was tracked, in an env-neutral form (what `sacsim bench fidelity`
+/// prints).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CaseFidelity {
+    /// Mean distance of the tracked point from the reference's over the steps (m).
+    pub mean_error: f64,
+    /// Largest distance (m).
+    pub max_error: f64,
+    /// sacsim's episode return.
+    pub episode_return: f64,
+    /// The reference's.
+    pub reference_return: f64,
+    /// The case's value of the env's [`Reference::detail`].
+    pub detail: f64,
+    /// Whether the case is in the env's hard group ([`Reference::groups`]).
+    pub hard: bool,
+}
+
+impl CaseFidelity {
+    /// |return - reference| / |reference|.
+    pub fn relative_return_error(&self) -> f64 {
+        (self.episode_return - self.reference_return).abs() / self.reference_return.abs()
+    }
+}
+
+/// Replays a file of cases (its text) with the env's parameters bound: the replay in the same
+/// format (with `note` as its note), and a label of the physics it ran on.
+pub type RolloutFn =
+    fn(text: &str, params: &EnvParams, note: &str) -> Result<(String, String), EnvError>;
+
+/// Measures every case of a file (its text) with the env's parameters bound, and optionally a
+/// soft limit in place of the robot file's (for calibration): the per-case figures and a label
+/// of the physics.
+pub type FidelityFn = fn(
+    text: &str,
+    params: &EnvParams,
+    soft_limit: Option<SoftLimit>,
+) -> Result<(Vec<CaseFidelity>, String), EnvError>;
+
+/// An env's recorded reference trajectories, declared by its registration
+/// ([`crate::Registration::with_reference`]): `sacsim rollout` replays them and `sacsim bench
+/// fidelity` measures against them, for every env that declares them.
+#[derive(Clone, Copy)]
+pub struct Reference {
+    /// What recorded the built-in cases.
+    pub source: &'static str,
+    /// The built-in cases.
+    pub cases: &'static str,
+    /// Replays cases.
+    pub rollout: RolloutFn,
+    /// Measures cases, for an env whose dynamics approximate the reference's (`None`: exact).
+    pub fidelity: Option<FidelityFn>,
+    /// The per-case detail the measure reports, and the names of the easy and hard groups
+    /// it splits the cases into.
+    pub detail: &'static str,
+    /// `[easy, hard]`.
+    pub groups: [&'static str; 2],
+    /// The substeps a fidelity sweep measures with these parameters.
+    pub sweep: fn(params: &EnvParams) -> Result<Vec<usize>, EnvError>,
+}
+
+impl std::fmt::Debug for Reference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reference")
+            .field("source", &self.source)
+            .finish()
+    }
+}
+
+fn bad_cases(e: serde_json::Error, what: &str) -> EnvError {
+    EnvError::BadState(format!("not a file of {what} cases: {e}"))
+}
+
+/// The Pendulum's reference: Gymnasium's Pendulum-v1, matched exactly.
+pub(crate) const PENDULUM_REFERENCE: Reference = Reference {
+    source: "the built-in Gymnasium Pendulum-v1 cases",
+    cases: PENDULUM_V1_CASES,
+    rollout: |text, params, note| {
+        crate::ParamReader::new("pendulum", params).finish()?;
+        let file: PendulumFile =
+            serde_json::from_str(text).map_err(|e| bad_cases(e, "Pendulum"))?;
+        let cases = file
+            .cases
+            .iter()
+            .enumerate()
+            .map(|(i, c)| rollout_pendulum(c).map_err(|e| case_error(i, e)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let out = PendulumFile {
+            source: format!("sacsim {} Pendulum", env!("CARGO_PKG_VERSION")),
+            note: note.to_string(),
+            cases,
+        };
+        Ok((to_json(&out)?, "Pendulum".into()))
+    },
+    fidelity: None,
+    detail: "",
+    groups: ["", ""],
+    sweep: |_| Ok(Vec::new()),
+};
+
+fn case_error(i: usize, e: EnvError) -> EnvError {
+    EnvError::BadState(format!("case {i}: {e}"))
+}
+
+fn to_json(value: &impl Serialize) -> Result<String, EnvError> {
+    serde_json::to_string_pretty(value).map_err(|e| EnvError::BadState(e.to_string()))
+}
+
+/// Cases whose reference elbow reaches this (rad) press against the ±3.0 rad limit.
+pub const REACHER_LIMIT_ELBOW: f64 = 2.9;
+
+/// The Reacher's reference: Gymnasium's Reacher-v5 on MuJoCo.
+pub(crate) const REACHER_REFERENCE: Reference = Reference {
+    source: "the 24 built-in MuJoCo Reacher-v5 cases",
+    cases: REACHER_V5_MUJOCO_CASES,
+    rollout: |text, params, note| {
+        let (options, label) = crate::reacher::bind(params)?;
+        let file: ReacherFile = serde_json::from_str(text).map_err(|e| bad_cases(e, "Reacher"))?;
+        let cases = file
+            .cases
+            .iter()
+            .enumerate()
+            .map(|(i, c)| rollout_reacher(c, options).map_err(|e| case_error(i, e)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let out = ReacherFile {
+            source: format!("sacsim {} Reacher ({label})", env!("CARGO_PKG_VERSION")),
+            note: note.to_string(),
+            cases,
+        };
+        Ok((to_json(&out)?, label))
+    },
+    fidelity: Some(|text, params, soft_limit| {
+        let (mut options, mut label) = crate::reacher::bind(params)?;
+        label.push_str(&match soft_limit {
+            Some(s) => format!(
+                ", elbow solref {} {} (MuJoCo's default solimp)",
+                s.timeconst, s.dampratio
+            ),
+            None => format!(", {}", crate::reacher::elbow_limit_source(options.engine)),
+        });
+        options.elbow_soft_limit = soft_limit;
+        let file: ReacherFile = serde_json::from_str(text).map_err(|e| bad_cases(e, "Reacher"))?;
+        let rows = file
+            .cases
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let f = reacher_fidelity(c, options).map_err(|e| case_error(i, e))?;
+                Ok(CaseFidelity {
+                    mean_error: f.mean_tip_error,
+                    max_error: f.max_tip_error,
+                    episode_return: f.episode_return,
+                    reference_return: f.reference_return,
+                    detail: f.reference_max_elbow,
+                    hard: f.reference_max_elbow >= REACHER_LIMIT_ELBOW,
+                })
+            })
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        Ok((rows, label))
+    }),
+    detail: "elbow max",
+    groups: ["clear", "limit"],
+    sweep: |params| {
+        Ok(crate::reacher::fidelity_sweep(
+            crate::reacher::bind(params)?.0.engine,
+        ))
+    },
+};

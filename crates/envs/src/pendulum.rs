@@ -272,4 +272,5 @@ pub(crate) fn registration() -> crate::Registration {
         })
     })
     .with_aliases(&["Pendulum-v1"])
+    .with_reference(crate::golden::PENDULUM_REFERENCE)
 }

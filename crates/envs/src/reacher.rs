@@ -432,12 +432,7 @@ impl Env for Reacher {
 /// `chain`) and `substeps` (default 6 on rapier, 2 on chain).
 pub(crate) fn registration() -> crate::Registration {
     crate::Registration::new("reacher", |params| {
-        let mut p = crate::ParamReader::new("reacher", params);
-        let engine = p.choice("engine", EngineKind::Rapier.as_str(), EngineKind::NAMES)?;
-        let engine = EngineKind::parse(engine).expect("one of the choices");
-        let options = ReacherOptions::on(engine);
-        let substeps = p.usize("substeps", options.substeps, (1, crate::reach::REACH_MAX_REPEAT))?;
-        let bound = p.finish()?;
+        let (options, bound) = bind_params(params)?;
         let mut preset = toml::Table::new();
         for (k, v) in [
             ("total_steps", toml::Value::Integer(200_000)),
@@ -474,10 +469,7 @@ pub(crate) fn registration() -> crate::Registration {
             sac_v_reward_scale: 20.0,
             constructor: std::sync::Arc::new(move || {
                 Ok(Box::new(crate::TimeLimit::new(
-                    Reacher::new(ReacherOptions {
-                        substeps,
-                        ..options
-                    })?,
+                    Reacher::new(options)?,
                     REACHER_MAX_EPISODE_STEPS,
                 )))
             }),
@@ -485,6 +477,47 @@ pub(crate) fn registration() -> crate::Registration {
     })
     .with_aliases(&["Reacher-v5"])
     .with_old_run_defaults(old_run_defaults)
+    .with_reference(crate::golden::REACHER_REFERENCE)
+}
+
+/// The options of the Reacher's parameters, and the parameters bound (defaults included).
+fn bind_params(params: &crate::EnvParams) -> Result<(ReacherOptions, crate::EnvParams), EnvError> {
+    let mut p = crate::ParamReader::new("reacher", params);
+    let engine = p.choice("engine", EngineKind::default().as_str(), EngineKind::NAMES)?;
+    let engine = EngineKind::parse(engine).expect("one of the choices");
+    let mut options = ReacherOptions::on(engine);
+    options.substeps = p.usize(
+        "substeps",
+        options.substeps,
+        (1, crate::reach::REACH_MAX_REPEAT),
+    )?;
+    Ok((options, p.finish()?))
+}
+
+/// The options of the Reacher's parameters, and a label of the physics they give.
+pub(crate) fn bind(params: &crate::EnvParams) -> Result<(ReacherOptions, String), EnvError> {
+    let (options, _) = bind_params(params)?;
+    let label = format!(
+        "{}, {} substeps per 0.02 s step",
+        options.engine, options.substeps
+    );
+    Ok((options, label))
+}
+
+/// Where the elbow's soft limit comes from on `engine` when nothing replaces it.
+pub(crate) fn elbow_limit_source(engine: EngineKind) -> &'static str {
+    match engine {
+        EngineKind::Rapier => "elbow limit as in reacher.urdf",
+        EngineKind::Chain => "elbow limit with MuJoCo's default solref and solimp",
+    }
+}
+
+/// The substeps `sacsim bench fidelity` sweeps on `engine` by default.
+pub(crate) fn fidelity_sweep(engine: EngineKind) -> Vec<usize> {
+    match engine {
+        EngineKind::Rapier => vec![2, 4, 6, 8, 12, 16],
+        EngineKind::Chain => vec![1, 2, 4],
+    }
 }
 
 /// What a Reacher run saved before format 4 (which records every parameter) meant by the

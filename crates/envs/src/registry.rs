@@ -256,6 +256,8 @@ pub struct Registration {
     /// What runs saved before every parameter was recorded resolved (formats before 4) meant by
     /// the parameters they left out, if a default of this env has changed since.
     pub old_run_defaults: Option<OldRunDefaults>,
+    /// Its recorded reference trajectories, if it has any.
+    pub reference: Option<crate::golden::Reference>,
 }
 
 impl Registration {
@@ -269,7 +271,14 @@ impl Registration {
             aliases: Vec::new(),
             entry: Arc::new(entry),
             old_run_defaults: None,
+            reference: None,
         }
+    }
+
+    /// With recorded reference trajectories ([`crate::golden::Reference`]).
+    pub fn with_reference(mut self, reference: crate::golden::Reference) -> Self {
+        self.reference = Some(reference);
+        self
     }
 
     /// With the defaults of its runs saved in older formats ([`OldRunDefaults`]).

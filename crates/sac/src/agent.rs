@@ -4,10 +4,10 @@ use std::sync::Arc;
 
 use sacsim_envs::WorkerPool;
 
-use crate::checkpoint::{TensorsIn, TensorsOut};
 use crate::losses::{actor_loss, alpha_loss, bellman_target, mse, soft_value};
 use crate::phases::{Phase, PhaseClock};
 use crate::policy::{LogStdBounds, PolicySample, deterministic_action, fill_normal};
+use crate::tensors::{TensorsIn, TensorsOut};
 use crate::trained::TrainedNet;
 use crate::{Adam, AdamConfig, Batch, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Variant};
 

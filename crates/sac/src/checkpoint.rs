@@ -10,13 +10,16 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use safetensors::{Dtype, SafeTensors, tensor::TensorView};
+use safetensors::SafeTensors;
 use serde::{Deserialize, Serialize};
 
 use sacsim_envs::EnvConfig;
 
+use crate::tensors::{
+    TensorsIn, TensorsOut, le_bytes, load_network, load_tensor, serialize_tensors,
+};
 use crate::trainer::EnvFactory;
-use crate::{Adam, Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Trainer};
+use crate::{Mlp, MlpWorkspace, SacConfig, SacError, SimRng, Trainer};
 
 /// Format 4 is format 3's layout with every env parameter recorded resolved (defaults included),
 /// so a changed default never changes a saved run's physics. Formats 3 and 2 are the same
@@ -91,15 +94,8 @@ type CheckpointState = CheckpointStateOf<SacConfig>;
 
 use sacsim_envs::fnv1a64;
 
-fn le_bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
-}
-
 fn err(path: &Path, message: impl Into<String>) -> SacError {
-    SacError::Checkpoint {
-        path: path.to_path_buf(),
-        message: message.into(),
-    }
+    SacError::checkpoint(path, message)
 }
 
 fn write_synced(path: &Path, bytes: &[u8]) -> Result<FileDigest, SacError> {
@@ -112,34 +108,6 @@ fn write_synced(path: &Path, bytes: &[u8]) -> Result<FileDigest, SacError> {
         bytes: bytes.len() as u64,
         fnv1a64: fnv1a64(bytes),
     })
-}
-
-fn serialize_tensors(
-    tensors: &[(String, Vec<usize>, Vec<u8>)],
-    path: &Path,
-) -> Result<Vec<u8>, SacError> {
-    let views: Vec<(String, TensorView)> = tensors
-        .iter()
-        .map(|(n, shape, data)| {
-            TensorView::new(Dtype::F32, shape.clone(), data)
-                .map(|v| (n.clone(), v))
-                .map_err(|e| err(path, e.to_string()))
-        })
-        .collect::<Result<_, _>>()?;
-    safetensors::serialize(views, None).map_err(|e| err(path, e.to_string()))
-}
-
-fn network_tensors(net: &Mlp, values: &[f32], suffix: &str) -> Vec<(String, Vec<usize>, Vec<u8>)> {
-    net.tensors()
-        .into_iter()
-        .map(|(name, shape, off, len)| {
-            (
-                format!("{name}{suffix}"),
-                shape,
-                le_bytes(&values[off..off + len]),
-            )
-        })
-        .collect()
 }
 
 /// Reads a file and checks it against its recorded digest.
@@ -170,113 +138,6 @@ fn read_checked(
         ));
     }
     Ok(bytes)
-}
-
-/// Copies tensor `name` of `shape` into `out`.
-fn load_tensor(
-    st: &SafeTensors,
-    path: &Path,
-    name: &str,
-    shape: &[usize],
-    out: &mut [f32],
-) -> Result<(), SacError> {
-    let t = st
-        .tensor(name)
-        .map_err(|_| err(path, format!("has no tensor '{name}'")))?;
-    if t.dtype() != Dtype::F32 || t.shape() != shape {
-        return Err(err(
-            path,
-            format!(
-                "tensor '{name}' is {:?} {:?}: expected F32 {shape:?} (a checkpoint of another environment or network size?)",
-                t.dtype(),
-                t.shape()
-            ),
-        ));
-    }
-    for (o, c) in out.iter_mut().zip(t.data().chunks_exact(4)) {
-        *o = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
-    }
-    Ok(())
-}
-
-fn load_network(
-    st: &SafeTensors,
-    path: &Path,
-    net: &mut Mlp,
-    values_of: impl Fn(&mut Mlp) -> &mut Vec<f32>,
-    suffix: &str,
-) -> Result<(), SacError> {
-    let tensors = net.tensors();
-    let values = values_of(net);
-    for (name, shape, off, len) in tensors {
-        load_tensor(
-            st,
-            path,
-            &format!("{name}{suffix}"),
-            &shape,
-            &mut values[off..off + len],
-        )?;
-    }
-    Ok(())
-}
-
-/// Tensors on their way into a checkpoint: the model file's, the optimizer file's, and each
-/// optimizer's step count (kept in `state.json`).
-#[derive(Debug, Default)]
-pub(crate) struct TensorsOut {
-    model: Vec<(String, Vec<usize>, Vec<u8>)>,
-    optim: Vec<(String, Vec<usize>, Vec<u8>)>,
-    adam_steps: BTreeMap<String, u64>,
-}
-
-impl TensorsOut {
-    /// A network's parameters, by their names.
-    pub fn network(&mut self, net: &Mlp) {
-        self.model.extend(network_tensors(net, &net.params, ""));
-    }
-
-    /// A network's Adam moments (PyTorch's `exp_avg` and `exp_avg_sq`) and step count.
-    pub fn optimizer(&mut self, net: &Mlp, adam: &Adam) {
-        self.optim.extend(network_tensors(net, &adam.m, ".exp_avg"));
-        self.optim
-            .extend(network_tensors(net, &adam.v, ".exp_avg_sq"));
-        self.adam_steps.insert(net.name().to_string(), adam.t);
-    }
-
-    /// A scalar parameter of the model file.
-    pub fn scalar(&mut self, name: &str, value: f32) {
-        self.model
-            .push((name.to_string(), vec![1], le_bytes(&[value])));
-    }
-}
-
-/// A checkpoint's tensors being read back (each file checked against its digest first).
-pub(crate) struct TensorsIn<'a> {
-    model: SafeTensors<'a>,
-    model_path: &'a Path,
-    optim: SafeTensors<'a>,
-    optim_path: &'a Path,
-    adam_steps: &'a BTreeMap<String, u64>,
-}
-
-impl TensorsIn<'_> {
-    /// Reads a network's parameters.
-    pub fn network(&self, net: &mut Mlp) -> Result<(), SacError> {
-        load_network(&self.model, self.model_path, net, |n| &mut n.params, "")
-    }
-
-    /// Reads a network's Adam moments and step count.
-    pub fn optimizer(&self, net: &Mlp, adam: &mut Adam) -> Result<(), SacError> {
-        let t = self.adam_steps.get(net.name()).copied().unwrap_or(0);
-        load_adam(&self.optim, self.optim_path, net, adam, t)
-    }
-
-    /// Reads a scalar parameter of the model file.
-    pub fn scalar(&self, name: &str) -> Result<f32, SacError> {
-        let mut v = [0.0f32];
-        load_tensor(&self.model, self.model_path, name, &[1], &mut v)?;
-        Ok(v[0])
-    }
 }
 
 /// The fingerprint of the env a checkpoint was trained on, if it records one.
@@ -422,20 +283,6 @@ impl Trainer {
         threads: usize,
         factory: Option<&EnvFactory>,
     ) -> Result<Trainer, SacError> {
-        Self::load_impl(dir, threads, factory, true)
-    }
-
-    /// Loads only what acting needs (weights, config); the replay buffer is not required.
-    pub fn load_for_eval(dir: &Path, threads: usize) -> Result<Trainer, SacError> {
-        Self::load_impl(dir, threads, None, false)
-    }
-
-    fn load_impl(
-        dir: &Path,
-        threads: usize,
-        factory: Option<&EnvFactory>,
-        need_replay: bool,
-    ) -> Result<Trainer, SacError> {
         let state_path = dir.join(STATE);
         let state = read_state(&state_path)?;
         let mut trainer = match (factory, &state.env) {
@@ -495,39 +342,37 @@ impl Trainer {
         };
         trainer.agent.load(&tensors, &counters)?;
 
-        if need_replay {
-            let Some(rs) = &state.replay else {
-                return Err(err(
-                    dir,
-                    "saved without its replay buffer (save_replay = false): a resume would not continue the same run",
-                ));
-            };
-            if !dir.join(REPLAY).is_file() {
-                return Err(err(
-                    dir,
-                    "its replay buffer was pruned (only the newest checkpoint keeps one): resume from the newest",
-                ));
-            }
-            let path = dir.join(REPLAY);
-            let bytes = read_checked(dir, REPLAY, &state.files)?;
-            let st = SafeTensors::deserialize(&bytes)
-                .map_err(|e| err(&path, format!("not a valid safetensors file: {e}")))?;
-            trainer.buffer.load_columns(
-                rs.len,
-                rs.cursor,
-                |name, shape, out| load_tensor(&st, &path, name, shape, out),
-                |capacity| {
-                    err(
-                        &path,
-                        format!("{} transitions exceed buffer_size {capacity}", rs.len),
-                    )
-                },
-            )?;
-            trainer
-                .venv
-                .restore(&state.venv)
-                .map_err(|e| err(&state_path, e.to_string()))?;
+        let Some(rs) = &state.replay else {
+            return Err(err(
+                dir,
+                "saved without its replay buffer (save_replay = false): a resume would not continue the same run",
+            ));
+        };
+        if !dir.join(REPLAY).is_file() {
+            return Err(err(
+                dir,
+                "its replay buffer was pruned (only the newest checkpoint keeps one): resume from the newest",
+            ));
         }
+        let path = dir.join(REPLAY);
+        let bytes = read_checked(dir, REPLAY, &state.files)?;
+        let st = SafeTensors::deserialize(&bytes)
+            .map_err(|e| err(&path, format!("not a valid safetensors file: {e}")))?;
+        trainer.buffer.load_columns(
+            rs.len,
+            rs.cursor,
+            |name, shape, out| load_tensor(&st, &path, name, shape, out),
+            |capacity| {
+                err(
+                    &path,
+                    format!("{} transitions exceed buffer_size {capacity}", rs.len),
+                )
+            },
+        )?;
+        trainer
+            .venv
+            .restore(&state.venv)
+            .map_err(|e| err(&state_path, e.to_string()))?;
         trainer.env_steps = state.env_steps;
         trainer.episodes = state.episodes;
         trainer.last_eval = state.last_eval;
@@ -535,33 +380,6 @@ impl Trainer {
         trainer.check_parameters()?;
         Ok(trainer)
     }
-}
-
-fn load_adam(
-    st: &SafeTensors,
-    path: &Path,
-    net: &Mlp,
-    adam: &mut Adam,
-    t: u64,
-) -> Result<(), SacError> {
-    for (name, shape, off, len) in net.tensors() {
-        load_tensor(
-            st,
-            path,
-            &format!("{name}.exp_avg"),
-            &shape,
-            &mut adam.m[off..off + len],
-        )?;
-        load_tensor(
-            st,
-            path,
-            &format!("{name}.exp_avg_sq"),
-            &shape,
-            &mut adam.v[off..off + len],
-        )?;
-    }
-    adam.t = t;
-    Ok(())
 }
 
 /// Reads and checks `state.json`, converting the first release's format 1.

@@ -1,5 +1,7 @@
 //! The trainer crate's error type.
 
+use std::path::Path;
+
 /// Errors of the trainer crate.
 #[derive(Debug, thiserror::Error)]
 pub enum SacError {
@@ -56,4 +58,14 @@ pub enum SacError {
         /// What is wrong.
         message: String,
     },
+}
+
+impl SacError {
+    /// A [`SacError::Checkpoint`] about `path`.
+    pub fn checkpoint(path: &Path, message: impl Into<String>) -> Self {
+        SacError::Checkpoint {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
 }

@@ -31,6 +31,7 @@ mod replay;
 mod run;
 pub mod run_folder;
 mod simd;
+mod tensors;
 mod trained;
 mod trainer;
 

@@ -1,7 +1,7 @@
 //! One trained network as a unit: its parameters, an optional Polyak target, its Adam state,
 //! gradient buffer and workspaces, saved to and loaded from a checkpoint together.
 
-use crate::checkpoint::{TensorsIn, TensorsOut};
+use crate::tensors::{TensorsIn, TensorsOut};
 use crate::{Adam, AdamConfig, Mlp, MlpWorkspace, SacError, SimRng};
 
 /// A network with what training it takes: the target copy (for critics and the value network),
