@@ -38,13 +38,16 @@ struct Lanes {
 // SAFETY: every task touches only the lanes of its own disjoint range of copies.
 unsafe impl Sync for Lanes {}
 
-/// A batch whose steps take less than this (ns, on one thread) is stepped on the calling thread.
-const PARALLEL_MIN_NS: f64 = 8_000.0;
-/// One step in this many runs on the calling thread alone and is timed, to update the estimate
-/// of a copy's cost without the hand-off in it (timing parallel steps would feed the hand-off
-/// back into the estimate).
-const TIMED_EVERY: u64 = 32;
-
+/// A batch whose step takes less than this on one thread (ns) is never handed to the pool: no
+/// hand-off is that cheap.
+const PARALLEL_MIN_NS: f64 = 2_000.0;
+/// One step in this many runs on the calling thread alone and is timed, and (for a batch worth
+/// trying) one in this many, halfway between, runs on the pool and is timed: the two running
+/// estimates decide how the other steps run, so the choice follows this machine's hand-off cost
+/// and the env's step cost as they are, not a fixed threshold.
+const PROBE_EVERY: u64 = 64;
+/// While the pool is the faster, one of its steps in this many is timed too.
+const PARALLEL_TIMED_EVERY: u64 = 8;
 /// `num_envs` copies of an environment stepped together, in parallel on a [`WorkerPool`], with
 /// contiguous batched buffers and same-step auto-reset.
 ///
@@ -73,12 +76,12 @@ pub struct VecEnv {
     errors: Vec<Option<EnvError>>,
     /// Set by a copy that stored an error, so a step without one never scans `errors`.
     failed: std::sync::atomic::AtomicBool,
-    /// Running estimate of one copy's step on one thread (ns), from timing the steps: a batch
-    /// worth less than [`PARALLEL_MIN_NS`] runs on the calling thread, since handing it to the
-    /// pool would cost more than it saves. Which thread steps a copy never changes its result.
-    ns_per_copy: f64,
-    /// Steps since construction: one in [`TIMED_EVERY`] is timed (a clock read costs about as
-    /// much as a Pendulum step, so the others are not).
+    /// Running estimates of a whole step on the calling thread alone and on the pool (ns; 0
+    /// until measured), from timed steps: the pool steps the batch only while it is the faster.
+    /// Which thread steps a copy never changes its result.
+    serial_ns: f64,
+    parallel_ns: f64,
+    /// Steps since construction, for the probe schedule.
     steps: u64,
 }
 
@@ -139,7 +142,8 @@ impl VecEnv {
             ended: vec![None; n],
             errors: (0..n).map(|_| None).collect(),
             failed: std::sync::atomic::AtomicBool::new(false),
-            ns_per_copy: 0.0,
+            serial_ns: 0.0,
+            parallel_ns: 0.0,
             steps: 0,
             envs,
             obs_dim,
@@ -209,8 +213,19 @@ impl VecEnv {
                 got: actions.len(),
             });
         }
-        for (env, a) in self.envs.iter().zip(actions.chunks_exact(self.act_dim)) {
-            validate_action(env.action_space(), a)?;
+        // Every copy has the same action space (checked at construction) and every row the
+        // right length, so one pass over the batch finds the first non-finite value.
+        // (An exponent of all ones is an infinity or a NaN; the OR of the tests vectorises.)
+        const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+        let any_non_finite = actions
+            .iter()
+            .fold(false, |any, a| any | (a.to_bits() & EXPONENT == EXPONENT));
+        if any_non_finite && let Some(pos) = actions.iter().position(|a| !a.is_finite()) {
+            let row = pos / self.act_dim;
+            return validate_action(
+                self.envs[row].action_space(),
+                &actions[row * self.act_dim..(row + 1) * self.act_dim],
+            );
         }
         let lanes = Lanes {
             envs: self.envs.as_mut_ptr(),
@@ -229,10 +244,16 @@ impl VecEnv {
             failed: &self.failed,
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
-        let timed = self.steps.is_multiple_of(TIMED_EVERY);
+        let parallel = self.use_pool();
+        let timed = if parallel {
+            self.parallel_ns == 0.0
+                || self.steps.is_multiple_of(PARALLEL_TIMED_EVERY)
+                || self.steps % PROBE_EVERY == PROBE_EVERY / 2
+        } else {
+            self.steps.is_multiple_of(PROBE_EVERY) || self.serial_ns == 0.0
+        };
         self.steps += 1;
-        let worth_splitting = n as f64 * self.ns_per_copy >= PARALLEL_MIN_NS;
-        let chunks = if worth_splitting && !timed {
+        let chunks = if parallel {
             self.pool.threads().min(n)
         } else {
             1
@@ -257,16 +278,40 @@ impl VecEnv {
             return Err(e);
         }
         if let Some(started) = started {
-            // A timed step ran on this thread alone: its time per copy is the copy's cost. A
-            // step that was preempted counts as at most four times the estimate.
-            let ns = started.elapsed().as_nanos() as f64 / n.max(1) as f64;
-            self.ns_per_copy = if self.ns_per_copy == 0.0 {
+            let ns = started.elapsed().as_nanos() as f64;
+            let estimate = if parallel {
+                &mut self.parallel_ns
+            } else {
+                &mut self.serial_ns
+            };
+            // A step that was preempted counts as at most four times the estimate.
+            *estimate = if *estimate == 0.0 {
                 ns
             } else {
-                0.7 * self.ns_per_copy + 0.3 * ns.min(4.0 * self.ns_per_copy)
+                0.7 * *estimate + 0.3 * ns.min(4.0 * *estimate)
             };
         }
         Ok(())
+    }
+
+    /// Whether this step goes to the pool: never for one copy or one thread or a batch too
+    /// cheap for any hand-off; on the probe schedule, each way in turn; otherwise the faster
+    /// way by the running estimates.
+    fn use_pool(&self) -> bool {
+        if self.pool.threads() == 1
+            || self.envs.len() == 1
+            || self.serial_ns == 0.0
+            || self.serial_ns < PARALLEL_MIN_NS
+        {
+            return false;
+        }
+        if self.parallel_ns == 0.0 || self.steps % PROBE_EVERY == PROBE_EVERY / 2 {
+            return true;
+        }
+        if self.steps.is_multiple_of(PROBE_EVERY) {
+            return false;
+        }
+        self.parallel_ns < self.serial_ns
     }
 
     /// A snapshot of every copy and of the episode bookkeeping.

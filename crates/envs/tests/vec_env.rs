@@ -87,8 +87,29 @@ fn bad_batched_actions_are_rejected_before_any_copy_moves() {
     venv.reset(0).unwrap();
     let before = venv.obs().to_vec();
     assert!(venv.step(&[0.0; 5]).is_err());
-    assert!(venv.step(&[0.0, 0.0, 0.1, 0.1, f64::NAN, 0.0]).is_err());
-    assert_eq!(venv.obs(), &before[..]);
+    // A non-finite value anywhere in the batch is refused, naming its index within the copy's
+    // action, and nothing moves.
+    for pos in 0..6 {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut a = [0.1; 6];
+            a[pos] = bad;
+            match venv.step(&a) {
+                Err(sacsim_envs::EnvError::ActionNotFinite { index, value }) => {
+                    assert_eq!(index, pos % 2, "position {pos}");
+                    assert!(value.is_nan() == bad.is_nan() && !value.is_finite());
+                }
+                other => panic!("position {pos}, {bad}: {other:?}"),
+            }
+            assert_eq!(venv.obs(), &before[..]);
+        }
+    }
+    // The first bad value is the one named.
+    assert!(matches!(
+        venv.step(&[0.0, 0.0, 0.1, f64::NAN, f64::INFINITY, 0.0]),
+        Err(sacsim_envs::EnvError::ActionNotFinite { index: 1, .. })
+    ));
+    // Large finite actions are fine (they clip).
+    assert!(venv.step(&[1e300, -1e300, 0.0, 0.0, 5.0, -5.0]).is_ok());
     assert!(make_vec("reacher", &EnvParams::new(), 0, 1).is_err());
 }
 

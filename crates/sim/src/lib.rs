@@ -1,11 +1,13 @@
-//! Articulated robots from URDF on rapier multibodies or on sacsim's own chain engine.
+//! Articulated robots from URDF on one engine contract: rapier (the default) or sacsim's own
+//! chain engine.
 //!
-//! `sacsim-sim` loads a URDF file into a [`RobotDescription`] (validated: one tree, finite
-//! numbers, known joint types, every physical parameter read from the file) and simulates it in
-//! reduced coordinates with a fixed base ([`Simulation`]), on one of two engines
-//! ([`Engine`]): a single rapier multibody, or the chain engine, which computes MuJoCo's
-//! equations of motion, RK4 integrator and soft limits in f64 (no position servos). It knows
-//! nothing of reinforcement learning.
+//! `sacsim-sim` loads a URDF file into a [`RobotDescription`] (validated and engine-neutral: one
+//! tree, finite numbers, known joint types, every physical parameter read from the file) and
+//! simulates it in reduced coordinates with a fixed base ([`Simulation`], a façade that checks
+//! every input and keeps time) on the backend of one engine ([`EngineKind`], the contract in
+//! [`engine`]): a rapier multibody, or the chain engine, which computes MuJoCo's equations of
+//! motion, RK4 integrator and soft limits in f64 (no position servos). It knows nothing of
+//! reinforcement learning.
 //!
 //! Units and frames are decided here once: SI units (m, kg, s, N, N m), radians, Z-up as URDF is
 //! authored, gravity along -z. Joint coordinates `q`/`qd` follow the file's order of its movable
