@@ -42,12 +42,15 @@ unsafe impl Sync for Lanes {}
 /// hand-off is that cheap.
 const PARALLEL_MIN_NS: f64 = 2_000.0;
 /// One step in this many runs on the calling thread alone and is timed, and (for a batch worth
-/// trying) one in this many, halfway between, runs on the pool and is timed: the two running
-/// estimates decide how the other steps run, so the choice follows this machine's hand-off cost
-/// and the env's step cost as they are, not a fixed threshold.
-const PROBE_EVERY: u64 = 64;
-/// While the pool is the faster, one of its steps in this many is timed too.
-const PARALLEL_TIMED_EVERY: u64 = 8;
+/// trying) one in this many, halfway between, runs on the pool and is timed: the two estimates
+/// decide how the other steps run, so the choice follows this machine's hand-off cost and the
+/// env's step cost as they are, not a fixed threshold.
+const PROBE_EVERY: u64 = 32;
+/// Each estimate is a slowly rising minimum of its samples: a new sample lower than the estimate
+/// replaces it, and otherwise the estimate rises by this factor towards it. A step can only be
+/// slowed by the host (preempted, its core stolen), never sped up, so the minimum is the cost;
+/// the rise lets a cost that truly grows be followed.
+const RISE: f64 = 1.03;
 /// `num_envs` copies of an environment stepped together, in parallel on a [`WorkerPool`], with
 /// contiguous batched buffers and same-step auto-reset.
 ///
@@ -246,11 +249,9 @@ impl VecEnv {
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
         let parallel = self.use_pool();
         let timed = if parallel {
-            self.parallel_ns == 0.0
-                || self.steps.is_multiple_of(PARALLEL_TIMED_EVERY)
-                || self.steps % PROBE_EVERY == PROBE_EVERY / 2
+            self.parallel_ns == 0.0 || self.steps % PROBE_EVERY == PROBE_EVERY / 2
         } else {
-            self.steps.is_multiple_of(PROBE_EVERY) || self.serial_ns == 0.0
+            self.serial_ns == 0.0 || self.steps.is_multiple_of(PROBE_EVERY)
         };
         self.steps += 1;
         let chunks = if parallel {
@@ -284,11 +285,10 @@ impl VecEnv {
             } else {
                 &mut self.serial_ns
             };
-            // A step that was preempted counts as at most four times the estimate.
             *estimate = if *estimate == 0.0 {
                 ns
             } else {
-                0.7 * *estimate + 0.3 * ns.min(4.0 * *estimate)
+                ns.min(*estimate * RISE)
             };
         }
         Ok(())
