@@ -518,6 +518,125 @@ fn parse_soft_limit(e: &BytesStart, path: &Path, context: &str) -> Result<SoftLi
     Ok(soft)
 }
 
+/// Checks every attribute of one element: no unexpanded xacro, and each numeric attribute a
+/// count of finite numbers within [`MAX_MAGNITUDE`].
+fn check_attributes(e: &BytesStart, context: &str, path: &Path) -> Result<(), UrdfError> {
+    for a in e.attributes() {
+        let a = a.map_err(|err| UrdfError::Parse {
+            path: path.to_path_buf(),
+            message: format!("<{context}>: {err}"),
+        })?;
+        let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+        if NON_NUMERIC_ATTRIBUTES.contains(&key.as_str()) || key.starts_with("xmlns") {
+            continue;
+        }
+        let value = String::from_utf8_lossy(&a.value).into_owned();
+        if value.contains("$(") || value.contains("${") {
+            return Err(UrdfError::Invalid {
+                path: path.to_path_buf(),
+                element: format!("<{context}>"),
+                message: format!(
+                    "'{key}' is \"{value}\", an unexpanded xacro expression: run xacro first (xacro robot.urdf.xacro > robot.urdf)"
+                ),
+            });
+        }
+        if let Some((_, count)) = NUMERIC_ATTRIBUTES.iter().find(|(k, _)| *k == key) {
+            let tokens: Vec<&str> = value.split_whitespace().collect();
+            if let Some(bad) = tokens.iter().find(|t| t.parse::<f64>().is_err()) {
+                return Err(UrdfError::Invalid {
+                    path: path.to_path_buf(),
+                    element: format!("<{context}>"),
+                    message: format!("'{key}' is \"{value}\": \"{bad}\" is not a number"),
+                });
+            }
+            if tokens.len() != *count {
+                return Err(UrdfError::Invalid {
+                    path: path.to_path_buf(),
+                    element: format!("<{context}>"),
+                    message: format!(
+                        "'{key}' is \"{value}\": expected {count} number{}, found {}",
+                        if *count == 1 { "" } else { "s" },
+                        tokens.len()
+                    ),
+                });
+            }
+        }
+        if value.split_whitespace().any(is_non_finite_token) {
+            return Err(UrdfError::NotFinite {
+                path: path.to_path_buf(),
+                element: context.to_string(),
+                attribute: key,
+                value,
+            });
+        }
+        if NUMERIC_ATTRIBUTES.iter().any(|(k, _)| *k == key)
+            && let Some(big) = value
+                .split_whitespace()
+                .filter_map(|t| t.parse::<f64>().ok())
+                .find(|v| v.abs() > MAX_MAGNITUDE)
+        {
+            return Err(UrdfError::Invalid {
+                path: path.to_path_buf(),
+                element: format!("<{context}>"),
+                message: format!(
+                    "'{key}' holds {big:e}: expected a magnitude of at most {MAX_MAGNITUDE:e} (the physics integrates in f32); leave a limit out for an unlimited joint"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The name of a `<joint>` whose type sacsim simulates, or the error naming its type.
+fn simulated_joint(e: &BytesStart, path: &Path) -> Result<String, UrdfError> {
+    let name = attribute(e, "name").unwrap_or_default();
+    let kind = attribute(e, "type").unwrap_or_default();
+    match kind.as_str() {
+        "revolute" | "continuous" | "prismatic" | "fixed" => Ok(name),
+        "floating" | "planar" => Err(UrdfError::UnsupportedJointType {
+            path: path.to_path_buf(),
+            joint: name,
+            kind,
+        }),
+        _ => Err(UrdfError::UnknownJointType {
+            path: path.to_path_buf(),
+            joint: name,
+            kind,
+        }),
+    }
+}
+
+/// The gear of a `<mechanicalReduction>`'s text: refused outside [`MIN_GEAR`] to
+/// [`MAX_MAGNITUDE`]; text that is not a number gives a gear of 1 with a warning, as Bullet and
+/// MuJoCo ignore transmissions.
+fn read_gear(
+    raw: &str,
+    context: &str,
+    line: usize,
+    path: &Path,
+    extras: &mut Extras,
+) -> Result<f64, UrdfError> {
+    match raw.trim().parse::<f64>() {
+        Ok(g) if g.is_finite() && !(MIN_GEAR..=MAX_MAGNITUDE).contains(&g.abs()) => {
+            Err(UrdfError::Invalid {
+                path: path.to_path_buf(),
+                element: format!("<{context}>"),
+                message: format!(
+                    "the gear is {g:e}: expected a magnitude from {MIN_GEAR:e} to {MAX_MAGNITUDE:e} (the action is scaled by effort / gear)"
+                ),
+            })
+        }
+        Ok(g) if g.is_finite() => Ok(g),
+        _ => {
+            extras.warnings.push(format!(
+                "line {line}: <{context}> is \"{}\", not a number: gear 1 is used",
+                raw.trim()
+            ));
+            Ok(1.0)
+        }
+    }
+}
+
 /// One pass over the XML: well-formedness, non-finite numbers, joint types, and the elements
 /// `urdf-rs` drops (`<transmission>`, `<sacsim:armature>`, presence of `<limit>`).
 fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfError> {
@@ -561,94 +680,12 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                 }
                 let context = element_context(&stack, &here);
                 let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                for a in e.attributes() {
-                    let a = a.map_err(|err| UrdfError::Parse {
-                        path: path.to_path_buf(),
-                        message: format!("<{context}>: {err}"),
-                    })?;
-                    let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
-                    if NON_NUMERIC_ATTRIBUTES.contains(&key.as_str()) || key.starts_with("xmlns") {
-                        continue;
-                    }
-                    let value = String::from_utf8_lossy(&a.value).into_owned();
-                    if value.contains("$(") || value.contains("${") {
-                        return Err(UrdfError::Invalid {
-                            path: path.to_path_buf(),
-                            element: format!("<{context}>"),
-                            message: format!(
-                                "'{key}' is \"{value}\", an unexpanded xacro expression: run xacro first (xacro robot.urdf.xacro > robot.urdf)"
-                            ),
-                        });
-                    }
-                    if let Some((_, count)) = NUMERIC_ATTRIBUTES.iter().find(|(k, _)| *k == key) {
-                        let tokens: Vec<&str> = value.split_whitespace().collect();
-                        if let Some(bad) = tokens.iter().find(|t| t.parse::<f64>().is_err()) {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: format!("<{context}>"),
-                                message: format!(
-                                    "'{key}' is \"{value}\": \"{bad}\" is not a number"
-                                ),
-                            });
-                        }
-                        if tokens.len() != *count {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: format!("<{context}>"),
-                                message: format!(
-                                    "'{key}' is \"{value}\": expected {count} number{}, found {}",
-                                    if *count == 1 { "" } else { "s" },
-                                    tokens.len()
-                                ),
-                            });
-                        }
-                    }
-                    if value.split_whitespace().any(is_non_finite_token) {
-                        return Err(UrdfError::NotFinite {
-                            path: path.to_path_buf(),
-                            element: context,
-                            attribute: key,
-                            value,
-                        });
-                    }
-                    if NUMERIC_ATTRIBUTES.iter().any(|(k, _)| *k == key)
-                        && let Some(big) = value
-                            .split_whitespace()
-                            .filter_map(|t| t.parse::<f64>().ok())
-                            .find(|v| v.abs() > MAX_MAGNITUDE)
-                    {
-                        return Err(UrdfError::Invalid {
-                            path: path.to_path_buf(),
-                            element: format!("<{context}>"),
-                            message: format!(
-                                "'{key}' holds {big:e}: expected a magnitude of at most {MAX_MAGNITUDE:e} (the physics integrates in f32); leave a limit out for an unlimited joint"
-                            ),
-                        });
-                    }
-                }
+                check_attributes(e, &context, path)?;
                 let depth = stack.len();
                 let in_transmission = tags.get(1).is_some_and(|s| s == "transmission");
                 match tag.as_str() {
                     "joint" if depth == 1 => {
-                        let name = attribute(e, "name").unwrap_or_default();
-                        let kind = attribute(e, "type").unwrap_or_default();
-                        match kind.as_str() {
-                            "revolute" | "continuous" | "prismatic" | "fixed" => {}
-                            "floating" | "planar" => {
-                                return Err(UrdfError::UnsupportedJointType {
-                                    path: path.to_path_buf(),
-                                    joint: name,
-                                    kind,
-                                });
-                            }
-                            _ => {
-                                return Err(UrdfError::UnknownJointType {
-                                    path: path.to_path_buf(),
-                                    joint: name,
-                                    kind,
-                                });
-                            }
-                        }
+                        let name = simulated_joint(e, path)?;
                         current_joint = Some(name);
                     }
                     "joint" if in_transmission => {
@@ -709,27 +746,7 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                 let raw = String::from_utf8_lossy(t.as_ref()).into_owned();
                 let context = element_context(&stack, "");
                 let context = context.trim_end_matches("> <");
-                match raw.trim().parse::<f64>() {
-                    Ok(g) if g.is_finite() && !(MIN_GEAR..=MAX_MAGNITUDE).contains(&g.abs()) => {
-                        return Err(UrdfError::Invalid {
-                            path: path.to_path_buf(),
-                            element: format!("<{context}>"),
-                            message: format!(
-                                "the gear is {g:e}: expected a magnitude from {MIN_GEAR:e} to {MAX_MAGNITUDE:e} (the action is scaled by effort / gear)"
-                            ),
-                        });
-                    }
-                    Ok(g) if g.is_finite() => transmission_gear = Some(g),
-                    _ => {
-                        // Bullet and MuJoCo ignore transmissions: warn and keep a gear of 1.
-                        extras.warnings.push(format!(
-                            "line {}: <{context}> is \"{}\", not a number: gear 1 is used",
-                            *line,
-                            raw.trim()
-                        ));
-                        transmission_gear = Some(1.0);
-                    }
-                }
+                transmission_gear = Some(read_gear(&raw, context, *line, path, &mut extras)?);
             }
             Event::End(e) => {
                 let tag = String::from_utf8_lossy(e.name().as_ref()).into_owned();
@@ -851,18 +868,43 @@ pub fn leaves_package(filename: &str) -> bool {
     false
 }
 
+/// Builds the description in named steps: the tree and its root, the links, the joints, and
+/// the check that every extension element names a joint that can take it.
 fn build(
     mut urdf: urdf_rs::Robot,
     extras: &Extras,
     path: PathBuf,
     base_dir: &Path,
 ) -> Result<RobotDescription, UrdfError> {
-    let invalid = |element: String, message: String| UrdfError::Invalid {
-        path: path.clone(),
+    let root = tree_root(&urdf, &path)?;
+    let mut warnings = Vec::new();
+    let links = read_links(&urdf, &path, base_dir, &mut warnings)?;
+    let joints = read_joints(&mut urdf, extras, &path, &mut warnings)?;
+    check_extensions(&joints, extras, &path)?;
+    Ok(RobotDescription {
+        name: urdf.name.clone(),
+        path,
+        root: urdf.links[root].name.clone(),
+        links,
+        joints,
+        warnings,
+        urdf,
+    })
+}
+
+/// An [`UrdfError::Invalid`] of the file at `path`.
+fn invalid_at(path: &Path) -> impl Fn(String, String) -> UrdfError + '_ {
+    |element, message| UrdfError::Invalid {
+        path: path.to_path_buf(),
         element,
         message,
-    };
-    let mut warnings = Vec::new();
+    }
+}
+
+/// Checks that the links and joints form one tree (unique names, every joint's links defined,
+/// one parent per link, one root, no cycle) and returns the root link's index.
+fn tree_root(urdf: &urdf_rs::Robot, path: &Path) -> Result<usize, UrdfError> {
+    let invalid = invalid_at(path);
     let mut link_ids: HashMap<&str, usize> = HashMap::new();
     for (i, l) in urdf.links.iter().enumerate() {
         if link_ids.insert(l.name.as_str(), i).is_some() {
@@ -890,7 +932,7 @@ fn build(
                 .get(link)
                 .copied()
                 .ok_or_else(|| UrdfError::MissingLink {
-                    path: path.clone(),
+                    path: path.to_path_buf(),
                     joint: j.name.clone(),
                     role,
                     link: link.to_string(),
@@ -900,7 +942,7 @@ fn build(
         let c = find("child", &j.child.link)?;
         if let Some(prev) = parent_joint[c] {
             return Err(UrdfError::NotATree {
-                path: path.clone(),
+                path: path.to_path_buf(),
                 message: format!(
                     "link '{}' is the child of both joint '{}' and joint '{}'",
                     j.child.link, urdf.joints[prev].name, j.name
@@ -917,14 +959,14 @@ fn build(
         [r] => *r,
         [] => {
             return Err(UrdfError::NotATree {
-                path: path.clone(),
+                path: path.to_path_buf(),
                 message: "every link has a parent joint, so the joints form a cycle".into(),
             });
         }
         many => {
             let names: Vec<&str> = many.iter().map(|&i| urdf.links[i].name.as_str()).collect();
             return Err(UrdfError::NotATree {
-                path: path.clone(),
+                path: path.to_path_buf(),
                 message: format!(
                     "links {} have no parent joint: expected exactly one root",
                     names.join(", ")
@@ -940,14 +982,25 @@ fn build(
     }
     if let Some(l) = reached.iter().position(|r| !r) {
         return Err(UrdfError::NotATree {
-            path: path.clone(),
+            path: path.to_path_buf(),
             message: format!(
                 "the joints form a cycle through link '{}'",
                 urdf.links[l].name
             ),
         });
     }
+    Ok(root)
+}
 
+/// Every link's mass, inertia and visuals, validated (meshes kept as paths, with a warning for
+/// each collision mesh skipped).
+fn read_links(
+    urdf: &urdf_rs::Robot,
+    path: &Path,
+    base_dir: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<LinkInfo>, UrdfError> {
+    let invalid = invalid_at(path);
     let mut links = Vec::with_capacity(urdf.links.len());
     for l in &urdf.links {
         let element = format!("link name=\"{}\"> <inertial", l.name);
@@ -1059,7 +1112,18 @@ fn build(
             visuals,
         });
     }
+    Ok(links)
+}
 
+/// Every joint with its type, axis, limits, damping, and the extensions the XML pass found
+/// (gear, armature, soft limit), validated; movable joints number their DoF in file order.
+fn read_joints(
+    urdf: &mut urdf_rs::Robot,
+    extras: &Extras,
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<JointInfo>, UrdfError> {
+    let invalid = invalid_at(path);
     let mut joints = Vec::with_capacity(urdf.joints.len());
     let mut dof = 0;
     for j in urdf.joints.iter_mut() {
@@ -1071,7 +1135,7 @@ fn build(
             urdf_rs::JointType::Fixed => JointKind::Fixed,
             ref other => {
                 return Err(UrdfError::UnsupportedJointType {
-                    path: path.clone(),
+                    path: path.to_path_buf(),
                     joint: j.name.clone(),
                     kind: format!("{other:?}").to_lowercase(),
                 });
@@ -1150,6 +1214,13 @@ fn build(
             dof: this_dof,
         });
     }
+    Ok(joints)
+}
+
+/// Refuses a transmission or extension element naming no joint, and a soft limit on a joint
+/// without a position limit.
+fn check_extensions(joints: &[JointInfo], extras: &Extras, path: &Path) -> Result<(), UrdfError> {
+    let invalid = invalid_at(path);
     for name in extras.gear.keys().chain(extras.armature.keys()) {
         if !joints.iter().any(|j| &j.name == name) {
             return Err(invalid(
@@ -1169,13 +1240,5 @@ fn build(
             ));
         }
     }
-    Ok(RobotDescription {
-        name: urdf.name.clone(),
-        path,
-        root: urdf.links[root].name.clone(),
-        links,
-        joints,
-        warnings,
-        urdf,
-    })
+    Ok(())
 }
