@@ -271,7 +271,8 @@ pub(crate) const PENDULUM_REFERENCE: Reference = Reference {
     source: "the built-in Gymnasium Pendulum-v1 cases",
     cases: PENDULUM_V1_CASES,
     rollout: |text, params, note| {
-        crate::ParamReader::new("pendulum", params).finish()?;
+        // The registration checks the parameters (the Pendulum takes none).
+        crate::spec("pendulum", params)?;
         let file: PendulumFile =
             serde_json::from_str(text).map_err(|e| bad_cases(e, "Pendulum"))?;
         let cases = file

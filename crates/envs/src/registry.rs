@@ -409,7 +409,8 @@ impl EnvConfig {
     /// change the physics it resumes or evaluates on. A spec file's env binds only the
     /// overrides given: its physics is bound by the run's copy of the file and its record
     /// ([`crate::EnvRecord`]), and pinning the file's values here would override an edit the
-    /// user makes to the file.
+    /// user makes to the file. A parameter given here that the spec does not echo (an env
+    /// registered by a library user may bind without reporting) is kept as given.
     pub fn resolved(&self, spec: &EnvSpec) -> EnvConfig {
         let mut params = spec.params.clone();
         for (k, v) in &self.params {

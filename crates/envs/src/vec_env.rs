@@ -247,12 +247,7 @@ impl VecEnv {
             failed: &self.failed,
         };
         let (od, ad, nt) = (self.obs_dim, self.act_dim, self.num_terms);
-        let parallel = self.use_pool();
-        let timed = if parallel {
-            self.parallel_ns == 0.0 || self.steps % PROBE_EVERY == PROBE_EVERY / 2
-        } else {
-            self.serial_ns == 0.0 || self.steps.is_multiple_of(PROBE_EVERY)
-        };
+        let (parallel, timed) = self.plan();
         self.steps += 1;
         let chunks = if parallel {
             self.pool.threads().min(n)
@@ -294,24 +289,25 @@ impl VecEnv {
         Ok(())
     }
 
-    /// Whether this step goes to the pool: never for one copy or one thread or a batch too
-    /// cheap for any hand-off; on the probe schedule, each way in turn; otherwise the faster
-    /// way by the running estimates.
-    fn use_pool(&self) -> bool {
-        if self.pool.threads() == 1
-            || self.envs.len() == 1
-            || self.serial_ns == 0.0
-            || self.serial_ns < PARALLEL_MIN_NS
-        {
-            return false;
+    /// How this step runs: `(on the pool, timed)`. Never on the pool for one copy, one thread
+    /// or a batch too cheap for any hand-off (and untimed when the pool is out of the question);
+    /// on the probe schedule each way in turn, timed; otherwise the faster way by the estimates.
+    /// A first measurement of either way is always taken.
+    fn plan(&self) -> (bool, bool) {
+        if self.pool.threads() == 1 || self.envs.len() == 1 {
+            return (false, false);
+        }
+        let serial_probe = self.steps.is_multiple_of(PROBE_EVERY);
+        if self.serial_ns == 0.0 || self.serial_ns < PARALLEL_MIN_NS {
+            return (false, self.serial_ns == 0.0 || serial_probe);
         }
         if self.parallel_ns == 0.0 || self.steps % PROBE_EVERY == PROBE_EVERY / 2 {
-            return true;
+            return (true, true);
         }
-        if self.steps.is_multiple_of(PROBE_EVERY) {
-            return false;
+        if serial_probe {
+            return (false, true);
         }
-        self.parallel_ns < self.serial_ns
+        (self.parallel_ns < self.serial_ns, false)
     }
 
     /// A snapshot of every copy and of the episode bookkeeping.

@@ -114,3 +114,19 @@ pub(crate) trait Backend: Send + Sync {
     /// Sets the servoed joints' targets (entries of other joints are ignored).
     fn set_position_targets(&mut self, targets: &[f64]);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::EngineKind;
+
+    /// `as_str` indexes `NAMES` by the enum's order: every engine's name parses back to it.
+    #[test]
+    fn every_engine_name_round_trips() {
+        assert_eq!(EngineKind::NAMES.len(), EngineKind::ALL.len());
+        for e in EngineKind::ALL {
+            assert_eq!(EngineKind::parse(e.as_str()), Some(e));
+        }
+        assert_eq!(EngineKind::default(), EngineKind::ALL[0]);
+        assert_eq!(EngineKind::parse("mujoco"), None);
+    }
+}
