@@ -24,6 +24,8 @@ pub enum Command {
     Train(TrainArgs),
     /// Evaluate a trained run with the deterministic policy.
     Eval(EvalArgs),
+    /// Export a trained run's deterministic policy as an ONNX model.
+    Export(ExportArgs),
     /// Record episodes of a trained policy to a Rerun recording (.rrd) or viewer.
     Replay(ReplayArgs),
     /// Replay recorded cases (the golden JSON format) and print what sacsim's env produced.
@@ -129,6 +131,22 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The run folder.
+    pub run_dir: PathBuf,
+    /// Export the checkpoint saved at this step [default: the newest].
+    #[arg(long, alias = "checkpoint", value_name = "N")]
+    pub step: Option<u64>,
+    /// The ONNX file to write (input `obs`, output `action`, both float32 with a dynamic batch).
+    #[arg(long, value_name = "OUT.onnx")]
+    pub onnx: PathBuf,
+    /// Take the observation's names from the env as the current files define it, instead of
+    /// the copy saved with the run.
+    #[arg(long)]
+    pub current_env: bool,
 }
 
 #[derive(Debug, Args)]

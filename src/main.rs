@@ -5,6 +5,7 @@ mod bench;
 mod cli;
 mod envs;
 mod eval;
+mod export;
 mod plots;
 mod progress;
 mod replay;
@@ -29,6 +30,7 @@ fn main() {
     let result = match args.command {
         cli::Command::Train(a) => train::run(a),
         cli::Command::Eval(a) => eval::run(a),
+        cli::Command::Export(a) => export::run(a),
         cli::Command::Replay(a) => replay::run(a),
         cli::Command::Rollout(a) => rollout::run(a),
         cli::Command::Bench(a) => bench::run(a),

@@ -230,6 +230,15 @@ impl Arm {
             .collect()
     }
 
+    /// Names of the movable joints, in `q` order.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.sim
+            .description()
+            .movable_joints()
+            .map(|j| j.name.clone())
+            .collect()
+    }
+
     /// `[lower, upper]` of every movable joint, in `q` order (infinite when unlimited).
     pub fn joint_limits(&self) -> Vec<[f64; 2]> {
         self.sim

@@ -163,6 +163,12 @@ pub trait Env: Send + Sync {
             .collect()
     }
 
+    /// A name for each observation dimension, in observation order, where the env declares its
+    /// layout (empty: not declared). Exported policies carry them in their metadata.
+    fn observation_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// Starts an episode and returns its first observation.
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>, EnvError> {
         let mut obs = vec![0.0; self.observation_space().dim()];
@@ -211,6 +217,9 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn action_names(&self) -> Vec<String> {
         (**self).action_names()
+    }
+    fn observation_names(&self) -> Vec<String> {
+        (**self).observation_names()
     }
 }
 
@@ -310,5 +319,8 @@ impl<E: Env> Env for TimeLimit<E> {
     }
     fn action_names(&self) -> Vec<String> {
         self.env.action_names()
+    }
+    fn observation_names(&self) -> Vec<String> {
+        self.env.observation_names()
     }
 }

@@ -132,6 +132,12 @@ impl Env for Pendulum {
         &["reward_cost"]
     }
 
+    fn observation_names(&self) -> Vec<String> {
+        ["cos_theta", "sin_theta", "theta_dot"]
+            .map(String::from)
+            .to_vec()
+    }
+
     fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
         if let Some(s) = seed {
             self.rng = rng_from_seed(s);

@@ -1139,6 +1139,25 @@ impl Env for Reach {
         self.arm.actuated_names()
     }
 
+    fn observation_names(&self) -> Vec<String> {
+        // The order `observe` writes.
+        let joints: Vec<String> = self.arm.joint_names();
+        let mut names = Vec::new();
+        for (name, kind) in joints.iter().zip(&self.kinds) {
+            if *kind == JointKind::Prismatic {
+                names.push(format!("q_{name}"));
+            } else {
+                names.push(format!("cos_{name}"));
+                names.push(format!("sin_{name}"));
+            }
+        }
+        names.extend(joints.iter().map(|n| format!("qd_{n}")));
+        for prefix in ["ee", "goal", "goal_minus_ee"] {
+            names.extend(["x", "y", "z"].map(|c| format!("{prefix}_{c}")));
+        }
+        names
+    }
+
     fn scene(&self) -> Option<Scene<'_>> {
         Some(Scene {
             robot: Some(self.arm.simulation()),

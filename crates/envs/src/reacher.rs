@@ -393,6 +393,24 @@ impl Env for Reacher {
         self.arm.actuated_names()
     }
 
+    fn observation_names(&self) -> Vec<String> {
+        // Gymnasium's Reacher-v5 order (see `observe_with`).
+        [
+            "cos_joint0",
+            "cos_joint1",
+            "sin_joint0",
+            "sin_joint1",
+            "target_x",
+            "target_y",
+            "qvel_joint0",
+            "qvel_joint1",
+            "fingertip_minus_target_x",
+            "fingertip_minus_target_y",
+        ]
+        .map(String::from)
+        .to_vec()
+    }
+
     fn scene(&self) -> Option<Scene<'_>> {
         let d = self.distance_vector();
         let h = 0.3;

@@ -8,9 +8,9 @@ use numpy::{
     PyArray1, PyArrayMethods, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::create_exception;
-use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 use sacsim_envs::{Env, EnvConfig, EnvError, EnvParams, EnvSpec, VecEnv};
 use sacsim_sac::{Policy, SacError};
@@ -65,6 +65,7 @@ fn sac_err(e: SacError) -> PyErr {
     match e {
         SacError::Env(e) => env_err(e),
         e @ SacError::Diverged { .. } => DivergedError::new_err(e.to_string()),
+        e @ SacError::Export { .. } => PyOSError::new_err(e.to_string()),
         e => {
             let text = e.to_string();
             if text.contains("cannot read")
@@ -79,45 +80,75 @@ fn sac_err(e: SacError) -> PyErr {
     }
 }
 
-/// A JSON value as TOML (parameters come from Python as JSON).
-fn json_to_toml(v: &serde_json::Value) -> PyResult<toml::Value> {
-    Ok(match v {
-        serde_json::Value::Bool(b) => toml::Value::Boolean(*b),
-        serde_json::Value::Number(n) => match n.as_i64() {
-            Some(i) => toml::Value::Integer(i),
-            None => toml::Value::Float(n.as_f64().unwrap_or(f64::NAN)),
-        },
-        serde_json::Value::String(s) => toml::Value::String(s.clone()),
-        serde_json::Value::Array(a) => {
-            toml::Value::Array(a.iter().map(json_to_toml).collect::<PyResult<_>>()?)
+/// A Python value as TOML: `bool`, `int`, `float`, `str`, lists and tuples of them, dicts with
+/// string keys, and numpy scalars and arrays (through `tolist()`). `what` names the parameter
+/// in the error.
+pub(crate) fn py_to_toml(what: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if let Ok(b) = v.cast::<PyBool>() {
+        return Ok(toml::Value::Boolean(b.is_true()));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return v.extract::<i64>().map(toml::Value::Integer).map_err(|_| {
+            PyValueError::new_err(format!("{what}: {v} does not fit in a 64-bit integer"))
+        });
+    }
+    if let Ok(f) = v.cast::<PyFloat>() {
+        return Ok(toml::Value::Float(f.value()));
+    }
+    if let Ok(s) = v.cast::<PyString>() {
+        return Ok(toml::Value::String(s.to_cow()?.into_owned()));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        return Ok(toml::Value::Table(py_table(what, d)?));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let mut items = Vec::new();
+        for (i, item) in v.try_iter()?.enumerate() {
+            items.push(py_to_toml(&format!("{what}[{i}]"), &item?)?);
         }
-        serde_json::Value::Object(o) => {
-            let mut t = toml::Table::new();
-            for (k, v) in o {
-                t.insert(k.clone(), json_to_toml(v)?);
-            }
-            toml::Value::Table(t)
+        return Ok(toml::Value::Array(items));
+    }
+    if v.is_none() {
+        return Err(PyValueError::new_err(format!(
+            "{what} is None: expected a number, a string, a bool, a list or a dict"
+        )));
+    }
+    if v.hasattr("tolist")? {
+        // numpy scalars and arrays: their Python value.
+        let plain = v.call_method0("tolist")?;
+        if !plain.is(v) {
+            return py_to_toml(what, &plain);
         }
-        serde_json::Value::Null => {
-            return Err(PyValueError::new_err(
-                "a parameter is None: expected a number, a string, a bool or a list",
-            ));
-        }
-    })
+    }
+    Err(PyValueError::new_err(format!(
+        "{what} is a {}: expected a number, a string, a bool, a list or a dict",
+        v.get_type().name()?
+    )))
 }
 
-/// The env config of `id` or `file` with `params` (a JSON object).
+/// A dict of parameters (string keys) as a TOML table; `what` names the dict in errors.
+pub(crate) fn py_table(what: &str, d: &Bound<'_, PyDict>) -> PyResult<toml::Table> {
+    let mut t = toml::Table::new();
+    for (k, v) in d.iter() {
+        let key: String = k
+            .extract()
+            .map_err(|_| PyValueError::new_err(format!("{what}: the key {k} is not a string")))?;
+        let value = py_to_toml(&format!("{what} '{key}'"), &v)?;
+        t.insert(key, value);
+    }
+    Ok(t)
+}
+
+/// The env config of `id` or `file` with `params` (a dict of the env's parameters).
 pub(crate) fn env_config(
     id: Option<String>,
     file: Option<String>,
-    params: &str,
+    params: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<EnvConfig> {
-    let parsed: serde_json::Value = serde_json::from_str(params)
-        .map_err(|e| PyValueError::new_err(format!("parameters: {e}")))?;
     let mut p = EnvParams::new();
-    if let serde_json::Value::Object(o) = parsed {
-        for (k, v) in &o {
-            p.insert(k.clone(), json_to_toml(v)?);
+    if let Some(d) = params {
+        for (k, v) in py_table("env parameter", d)? {
+            p.insert(k, v);
         }
     }
     match (id, file) {
@@ -185,12 +216,12 @@ fn env_ids() -> Vec<String> {
 
 /// The spec of an env: dimensions, bounds, episode length, thresholds, reward terms.
 #[pyfunction]
-#[pyo3(signature = (id=None, file=None, params="{}"))]
+#[pyo3(signature = (id=None, file=None, params=None))]
 fn spec_info<'py>(
     py: Python<'py>,
     id: Option<String>,
     file: Option<String>,
-    params: &str,
+    params: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     crate::guard(move || {
         let config = env_config(id, file, params)?;
@@ -212,8 +243,12 @@ struct RawEnv {
 #[pymethods]
 impl RawEnv {
     #[new]
-    #[pyo3(signature = (id=None, file=None, params="{}"))]
-    fn new(id: Option<String>, file: Option<String>, params: &str) -> PyResult<Self> {
+    #[pyo3(signature = (id=None, file=None, params=None))]
+    fn new(
+        id: Option<String>,
+        file: Option<String>,
+        params: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         crate::guard(move || {
             let config = env_config(id, file, params)?;
             let env = config.spec().and_then(|s| s.make()).map_err(env_err)?;
@@ -301,13 +336,13 @@ struct RawVecEnv {
 #[pymethods]
 impl RawVecEnv {
     #[new]
-    #[pyo3(signature = (num_envs, threads=1, id=None, file=None, params="{}"))]
+    #[pyo3(signature = (num_envs, threads=1, id=None, file=None, params=None))]
     fn new(
         num_envs: usize,
         threads: usize,
         id: Option<String>,
         file: Option<String>,
-        params: &str,
+        params: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         crate::guard(move || {
             if num_envs == 0 {
@@ -512,6 +547,33 @@ impl RawPolicy {
     fn env_id(&self) -> Option<String> {
         self.policy.env_config().map(|e| e.id.clone())
     }
+
+    /// The action bounds `(low, high)`.
+    fn action_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (low, high) = self.policy.action_bounds();
+        (
+            PyArray1::from_slice(py, low),
+            PyArray1::from_slice(py, high),
+        )
+    }
+
+    /// The SAC variant it was trained with (`sac` or `sac-v`).
+    #[getter]
+    fn variant(&self) -> &'static str {
+        self.policy.config().variant.name()
+    }
+
+    /// Writes the deterministic policy as an ONNX model to `path` (as `sacsim export`).
+    fn export_onnx(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        crate::guard(move || {
+            let info = self.policy.export_info(None);
+            py.detach(|| self.policy.export_onnx(&path, &info))
+                .map_err(sac_err)
+        })
+    }
 }
 
 /// The seed of copy `i` of a vectorised env reset with `seed` (as the Rust crate derives it).
@@ -524,7 +586,7 @@ fn derive_seed(seed: u64, i: u64) -> u64 {
 /// `num_envs` copies with the fixed actions `actions` (`num_envs x act_dim`), after a reset
 /// with `seed`; for comparing the Python call's overhead in the same process.
 #[pyfunction]
-#[pyo3(signature = (num_envs, threads, actions, steps, seed=0, id=None, file=None, params="{}"))]
+#[pyo3(signature = (num_envs, threads, actions, steps, seed=0, id=None, file=None, params=None))]
 #[allow(clippy::too_many_arguments)]
 fn time_rust_vec_step(
     py: Python<'_>,
@@ -535,7 +597,7 @@ fn time_rust_vec_step(
     seed: u64,
     id: Option<String>,
     file: Option<String>,
-    params: &str,
+    params: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<f64> {
     let config = env_config(id, file, params)?;
     let mut venv = config

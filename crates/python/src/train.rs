@@ -14,7 +14,7 @@ use sacsim_sac::{
     EvalResult, LogRow, Run, RunConfig, RunEnd, RunHooks, RunStart, SacConfig, Variant,
 };
 
-use crate::{env_config, json_to_toml, sac_err};
+use crate::{env_config, py_table, sac_err};
 
 /// What Python adds to a run: its callback per log row, and Ctrl-C.
 struct PyHooks {
@@ -95,18 +95,14 @@ fn eval_dict<'py>(py: Python<'py>, r: &EvalResult) -> PyResult<Bound<'py, PyDict
 /// keys, then `seed` and `steps`.
 fn resolve(
     env: &sacsim_envs::EnvConfig,
-    config: &str,
+    config: Option<&Bound<'_, PyDict>>,
     seed: Option<u64>,
     steps: Option<u64>,
 ) -> PyResult<SacConfig> {
-    let parsed: serde_json::Value =
-        serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-    let mut table = toml::Table::new();
-    if let serde_json::Value::Object(o) = parsed {
-        for (k, v) in &o {
-            table.insert(k.clone(), json_to_toml(v)?);
-        }
-    }
+    let table = match config {
+        Some(d) => py_table("config", d)?,
+        None => toml::Table::new(),
+    };
     let variant = match table.get("variant") {
         Some(v) => v
             .as_str()
@@ -133,14 +129,14 @@ fn resolve(
 /// Trains in `out` (a new run folder, or with `resume` an existing one from its newest
 /// checkpoint) and returns the folder and the final deterministic evaluation.
 #[pyfunction]
-#[pyo3(signature = (env_id=None, env_file=None, env_params="{}", config="{}", out=None, steps=None, seed=None, threads=1, callback=None, force=false, resume=false, allow_env_change=false))]
+#[pyo3(signature = (env_id=None, env_file=None, env_params=None, config=None, out=None, steps=None, seed=None, threads=1, callback=None, force=false, resume=false, allow_env_change=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
     env_id: Option<String>,
     env_file: Option<String>,
-    env_params: &str,
-    config: &str,
+    env_params: Option<&Bound<'py, PyDict>>,
+    config: Option<&Bound<'py, PyDict>>,
     out: Option<PathBuf>,
     steps: Option<u64>,
     seed: Option<u64>,

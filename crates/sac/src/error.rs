@@ -58,6 +58,14 @@ pub enum SacError {
         /// What is wrong.
         message: String,
     },
+    /// An exported policy could not be written.
+    #[error("{path}: cannot write the exported policy: {message}")]
+    Export {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 impl SacError {

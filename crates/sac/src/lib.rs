@@ -25,6 +25,7 @@ mod error;
 mod gemm;
 pub mod losses;
 mod mlp;
+pub mod onnx;
 pub mod phases;
 pub mod policy;
 mod replay;

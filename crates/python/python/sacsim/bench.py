@@ -12,6 +12,7 @@ import json
 import platform
 import statistics
 import time
+from typing import Any, Optional
 
 import numpy as np
 
@@ -19,7 +20,7 @@ import sacsim
 from sacsim import _sacsim
 
 
-def _single_rate(env, actions: np.ndarray, steps: int) -> float:
+def _single_rate(env: Any, actions: np.ndarray, steps: int) -> float:
     env.reset(seed=0)
     t = time.perf_counter()
     for k in range(steps):
@@ -29,15 +30,15 @@ def _single_rate(env, actions: np.ndarray, steps: int) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def _vec_rate(venv, actions: np.ndarray, steps: int) -> float:
+def _vec_rate(venv: Any, actions: np.ndarray, steps: int) -> float:
     venv.reset(seed=0)
     t = time.perf_counter()
     for k in range(steps):
         venv.step(actions[k % len(actions)])
-    return steps * venv.num_envs / (time.perf_counter() - t)
+    return float(steps * venv.num_envs / (time.perf_counter() - t))
 
 
-def main(argv=None) -> None:
+def main(argv: Optional[list[str]] = None) -> None:
     p = argparse.ArgumentParser(prog="python -m sacsim.bench", description=__doc__)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--steps", type=int, default=20_000, help="single-env steps per repeat")
@@ -62,35 +63,35 @@ def main(argv=None) -> None:
     fixed = vec_actions[0]
     engines = args.engines.split(",")
     ours = {
-        e: (
-            sacsim.make("reacher", engine=e),
-            gymnasium.make("sacsim/reacher-v0", engine=e),
-            sacsim.make_vec("reacher", n, threads=threads, engine=e),
+        engine: (
+            sacsim.make("reacher", engine=engine),
+            gymnasium.make("sacsim/reacher-v0", engine=engine),
+            sacsim.make_vec("reacher", n, threads=threads, engine=engine),
         )
-        for e in engines
+        for engine in engines
     }
 
     keys = ["single", "single_gym_make", "vec", "python_vec_s", "rust_vec_s"]
     rows: dict[str, list[float]] = {"gymnasium_single": [], "gymnasium_sync_vec": []}
-    rows.update({f"{e}_{k}": [] for e in engines for k in keys})
+    rows.update({f"{engine}_{k}": [] for engine in engines for k in keys})
     for _ in range(args.repeats):
         rows["gymnasium_single"].append(_single_rate(ref_single, single_actions, args.steps // 4))
         rows["gymnasium_sync_vec"].append(_vec_rate(ref_vec, vec_actions, max(args.vec_steps // 20, 20)))
-        for e, (single, gym_made, vec) in ours.items():
-            rows[f"{e}_single"].append(_single_rate(single, single_actions, args.steps))
-            rows[f"{e}_single_gym_make"].append(_single_rate(gym_made, single_actions, args.steps))
-            rows[f"{e}_vec"].append(_vec_rate(vec, vec_actions, args.vec_steps))
+        for engine, (single, gym_made, vec) in ours.items():
+            rows[f"{engine}_single"].append(_single_rate(single, single_actions, args.steps))
+            rows[f"{engine}_single_gym_make"].append(_single_rate(gym_made, single_actions, args.steps))
+            rows[f"{engine}_vec"].append(_vec_rate(vec, vec_actions, args.vec_steps))
             # The overhead: the same fixed actions, the Python call against the Rust loop alone.
             vec.reset(seed=0)
             t = time.perf_counter()
             for _ in range(args.vec_steps):
                 vec.step(fixed)
-            rows[f"{e}_python_vec_s"].append((time.perf_counter() - t) / args.vec_steps)
-            rows[f"{e}_rust_vec_s"].append(
-                _sacsim.time_rust_vec_step(n, threads, fixed, args.vec_steps, 0, "reacher", None, json.dumps({"engine": e}))
+            rows[f"{engine}_python_vec_s"].append((time.perf_counter() - t) / args.vec_steps)
+            rows[f"{engine}_rust_vec_s"].append(
+                _sacsim.time_rust_vec_step(n, threads, fixed, args.vec_steps, 0, "reacher", None, {"engine": engine})
             )
     med = {k: statistics.median(v) for k, v in rows.items()}
-    result = {
+    result: dict[str, Any] = {
         "machine": platform.processor() or platform.machine(),
         "repeats": args.repeats,
         "num_envs": n,
@@ -99,18 +100,18 @@ def main(argv=None) -> None:
         "gymnasium_sync_vec_env_steps_per_s": med["gymnasium_sync_vec"],
         "engines": {},
     }
-    for e in engines:
+    for engine in engines:
         # Overhead per repeat (same repeat, back to back), then the median.
-        overheads = [py / rs - 1.0 for py, rs in zip(rows[f"{e}_python_vec_s"], rows[f"{e}_rust_vec_s"])]
-        result["engines"][e] = {
-            "single_steps_per_s": med[f"{e}_single"],
-            "single_gymnasium_make_steps_per_s": med[f"{e}_single_gym_make"],
-            "single_ratio": med[f"{e}_single"] / med["gymnasium_single"],
-            "single_ratio_through_gymnasium_make": med[f"{e}_single_gym_make"] / med["gymnasium_single"],
-            "vec_env_steps_per_s": med[f"{e}_vec"],
-            "vec_ratio": med[f"{e}_vec"] / med["gymnasium_sync_vec"],
-            "python_vec_step_us": med[f"{e}_python_vec_s"] * 1e6,
-            "rust_vec_step_us": med[f"{e}_rust_vec_s"] * 1e6,
+        overheads = [py / rs - 1.0 for py, rs in zip(rows[f"{engine}_python_vec_s"], rows[f"{engine}_rust_vec_s"])]
+        result["engines"][engine] = {
+            "single_steps_per_s": med[f"{engine}_single"],
+            "single_gymnasium_make_steps_per_s": med[f"{engine}_single_gym_make"],
+            "single_ratio": med[f"{engine}_single"] / med["gymnasium_single"],
+            "single_ratio_through_gymnasium_make": med[f"{engine}_single_gym_make"] / med["gymnasium_single"],
+            "vec_env_steps_per_s": med[f"{engine}_vec"],
+            "vec_ratio": med[f"{engine}_vec"] / med["gymnasium_sync_vec"],
+            "python_vec_step_us": med[f"{engine}_python_vec_s"] * 1e6,
+            "rust_vec_step_us": med[f"{engine}_rust_vec_s"] * 1e6,
             "python_overhead": statistics.median(overheads),
         }
     if args.json:
@@ -119,11 +120,11 @@ def main(argv=None) -> None:
     print(f"Reacher from Python, median of {args.repeats} repeats (contenders alternate in each repeat)")
     print(f"  gymnasium.make('Reacher-v5') (MuJoCo), one env: {med['gymnasium_single']:.0f} steps/s; "
           f"SyncVectorEnv of {n} Reacher-v5: {med['gymnasium_sync_vec']:.0f} env-steps/s")
-    for e in engines:
-        r = result["engines"][e]
-        print(f"  engine={e}:")
+    for engine in engines:
+        r = result["engines"][engine]
+        print(f"  engine={engine}:")
         print(f"    one env, random actions:   sacsim.make {r['single_steps_per_s']:>10.0f} steps/s   "
-              f"gymnasium.make('sacsim/reacher-v0', engine='{e}') {r['single_gymnasium_make_steps_per_s']:>10.0f}   "
+              f"gymnasium.make('sacsim/reacher-v0', engine='{engine}') {r['single_gymnasium_make_steps_per_s']:>10.0f}   "
               f"ratio {r['single_ratio']:.1f}x ({r['single_ratio_through_gymnasium_make']:.1f}x through gymnasium.make)")
         print(f"    {n} copies, {threads} threads:  sacsim.make_vec {r['vec_env_steps_per_s']:>10.0f} env-steps/s   "
               f"ratio {r['vec_ratio']:.1f}x")
