@@ -376,6 +376,8 @@ mod tests {
     use super::proto::*;
     use prost::Message;
 
+    use crate::{Policy, RunConfig, SacConfig, Trainer, Variant};
+
     #[test]
     fn a_dynamic_dimension_encodes_as_onnx_dim_param() {
         // TensorShapeProto.Dimension { dim_param = 2 }: tag (2 << 3 | 2), length, bytes.
@@ -387,5 +389,116 @@ mod tests {
             value: Some(DimensionValue::DimValue(3)),
         };
         assert_eq!(d.encode_to_vec(), b"\x08\x03");
+    }
+
+    /// A policy of a short Pendulum run (saved under a folder named by `tag`).
+    fn pendulum_policy(tag: &str) -> Policy {
+        let mut sac = SacConfig::preset_of("pendulum", Variant::Sac).unwrap();
+        sac.hidden = vec![8, 6];
+        sac.learning_starts = 50;
+        sac.eval_interval = 0;
+        let mut trainer = Trainer::new(
+            RunConfig {
+                env: sacsim_envs::EnvConfig::id("pendulum"),
+                sac,
+            },
+            1,
+        )
+        .unwrap();
+        struct Quiet;
+        impl crate::Callback for Quiet {}
+        trainer.run(100, &mut Quiet).unwrap();
+        let dir = std::env::temp_dir().join(format!("sacsim-onnx-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let ck = trainer.save_checkpoint(&dir).unwrap();
+        let policy = Policy::load_checkpoint(&ck).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        policy
+    }
+
+    #[test]
+    fn the_model_is_the_actor_squash_and_scaling() {
+        let policy = pendulum_policy("model");
+        let bytes = policy.to_onnx(&policy.export_info(None));
+        let model = ModelProto::decode(bytes.as_slice()).unwrap();
+        assert_eq!((model.ir_version, model.opset_import[0].version), (8, 17));
+        let g = model.graph.unwrap();
+        let ops: Vec<&str> = g.node.iter().map(|n| n.op_type.as_str()).collect();
+        assert_eq!(
+            ops,
+            ["Gemm", "Relu", "Gemm", "Relu", "Gemm", "Tanh", "Mul", "Add"]
+        );
+        for gemm in g.node.iter().filter(|n| n.op_type == "Gemm") {
+            assert_eq!(gemm.attribute.len(), 1);
+            assert_eq!(
+                (gemm.attribute[0].name.as_str(), gemm.attribute[0].i),
+                ("transB", 1)
+            );
+        }
+        // Each node reads what the one before wrote; the graph ends in `action`.
+        assert_eq!(g.node[0].input[0], "obs");
+        for w in g.node.windows(2) {
+            assert_eq!(w[1].input[0], w[0].output[0]);
+        }
+        assert_eq!(g.node.last().unwrap().output, ["action"]);
+        let shapes: Vec<(&str, Vec<i64>)> = g
+            .initializer
+            .iter()
+            .map(|t| (t.name.as_str(), t.dims.clone()))
+            .collect();
+        assert_eq!(
+            shapes,
+            [
+                ("actor.fc1.weight", vec![8, 3]),
+                ("actor.fc1.bias", vec![8]),
+                ("actor.fc2.weight", vec![6, 8]),
+                ("actor.fc2.bias", vec![6]),
+                ("actor.fc3.weight.mean", vec![1, 6]),
+                ("actor.fc3.bias.mean", vec![1]),
+                ("action_half_range", vec![1]),
+                ("action_mid", vec![1]),
+            ]
+        );
+        // The weights are the checkpoint's, the last layer's mean rows only.
+        let tensors = policy.tensors();
+        for (t, (name, _, values)) in g.initializer.iter().zip(&tensors) {
+            let n = t.dims.iter().product::<i64>() as usize;
+            assert!(t.name.starts_with(name.as_str()));
+            assert_eq!(t.raw_data, crate::tensors::le_bytes(&values[..n]), "{name}");
+        }
+        let f = |t: &TensorProto| f32::from_le_bytes(t.raw_data[..4].try_into().unwrap());
+        assert_eq!((f(&g.initializer[6]), f(&g.initializer[7])), (2.0, 0.0));
+        let meta: std::collections::BTreeMap<_, _> = model
+            .metadata_props
+            .iter()
+            .map(|p| (p.key.as_str(), p.value.as_str()))
+            .collect();
+        assert_eq!(meta["env_id"], "pendulum");
+        assert_eq!(
+            meta["obs_names"],
+            r#"["cos_theta","sin_theta","theta_dot"]"#
+        );
+        assert_eq!(
+            (meta["action_low"], meta["action_high"]),
+            ("[-2.0]", "[2.0]")
+        );
+        assert_eq!(meta["sacsim_version"], env!("CARGO_PKG_VERSION"));
+    }
+
+    #[test]
+    fn a_failed_export_names_the_path_and_leaves_nothing() {
+        let policy = pendulum_policy("failed");
+        let dir = std::env::temp_dir().join(format!("sacsim-onnx-bad-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let target = dir.join("missing/p.onnx");
+        let e = policy
+            .export_onnx(&target, &policy.export_info(None))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("missing/p.onnx: cannot write the exported policy"),
+            "{e}"
+        );
+        assert!(!dir.exists());
     }
 }
