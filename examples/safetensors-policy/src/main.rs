@@ -24,10 +24,13 @@ struct Layer {
     outputs: usize,
 }
 
+/// A tensor's shape and float32 values.
+type Floats = (Vec<usize>, Vec<f32>);
+
 /// The actor's layers from the model file, `actor.fc1` first.
 fn read_actor(bytes: &[u8]) -> Result<Vec<Layer>, String> {
     let st = SafeTensors::deserialize(bytes).map_err(|e| format!("not a safetensors file: {e}"))?;
-    let floats = |name: &str| -> Result<Option<(Vec<usize>, Vec<f32>)>, String> {
+    let floats = |name: &str| -> Result<Option<Floats>, String> {
         let Ok(t) = st.tensor(name) else {
             return Ok(None);
         };
