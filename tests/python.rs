@@ -1,7 +1,9 @@
 //! The Python package's pytest suite (`crates/python/tests`), run from `cargo test`: the package
 //! is built as an abi3 wheel with `maturin build --release` and installed with pip into a
 //! virtual environment under the target folder, with pytest, gymnasium, numpy, onnx,
-//! onnxruntime and mypy from PyPI, and the tests get this build's `sacsim` binary. The same wheel
+//! onnxruntime, mypy, optuna, psycopg2, pandas and matplotlib from PyPI, and the tests get this
+//! build's `sacsim` binary. The `sacsim.tune` tests start their own PostgreSQL server (Debian's
+//! `postgresql` package; `.ci/run` installs it). The same wheel
 //! is installed into a fresh virtual environment with no Rust toolchain on its `PATH`, where it
 //! makes an env, steps it, trains and loads the policy.
 
@@ -23,6 +25,10 @@ const PYTHON_DEPS: &[&str] = &[
     "onnx==1.23.2",
     "onnxruntime==1.32.0",
     "mypy==2.4.1",
+    "optuna==5.1.0",
+    "psycopg2-binary==2.9.13",
+    "pandas==3.1.2",
+    "matplotlib==3.11.2",
 ];
 
 fn step(cmd: &mut Command, what: &str) {
@@ -194,6 +200,17 @@ fn the_wheel_installs_and_works_without_rust() {
     assert!(
         text.contains(&format!("ok {}", dir.display())),
         "sacsim imported from the fresh venv: {text}"
+    );
+    // The console script the wheel installs (its help needs no optuna).
+    let mut tune = Command::new(dir.join("bin/sacsim-tune"));
+    tune.arg("--help");
+    without_rust(&mut tune);
+    let out = tune.output().expect("sacsim-tune runs");
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && help.contains("--study-name") && help.contains("--storage"),
+        "sacsim-tune --help: {help}{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }
 

@@ -576,6 +576,19 @@ impl RawPolicy {
     }
 }
 
+/// The keys of the `[sac]` table, sorted.
+#[pyfunction]
+fn sac_keys() -> PyResult<Vec<String>> {
+    let table = toml::Value::try_from(sacsim_sac::SacConfig::default())
+        .map_err(|e| InternalError::new_err(e.to_string()))?;
+    let mut keys: Vec<String> = table
+        .as_table()
+        .map(|t| t.keys().cloned().collect())
+        .unwrap_or_default();
+    keys.sort();
+    Ok(keys)
+}
+
 /// The seed of copy `i` of a vectorised env reset with `seed` (as the Rust crate derives it).
 #[pyfunction]
 fn derive_seed(seed: u64, i: u64) -> u64 {
@@ -630,6 +643,8 @@ fn _sacsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(spec_info, m)?)?;
     m.add_function(wrap_pyfunction!(train::train, m)?)?;
+    m.add_function(wrap_pyfunction!(train::resolve_run_config, m)?)?;
+    m.add_function(wrap_pyfunction!(sac_keys, m)?)?;
     m.add("DivergedError", m.py().get_type::<DivergedError>())?;
     m.add("InternalError", m.py().get_type::<InternalError>())?;
     Ok(())

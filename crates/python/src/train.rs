@@ -19,6 +19,8 @@ use crate::{env_config, py_table, sac_err};
 /// What Python adds to a run: its callback per log row, and Ctrl-C.
 struct PyHooks {
     callback: Option<Py<PyAny>>,
+    /// Called with each evaluation's result.
+    eval_callback: Option<Py<PyAny>>,
     /// A Python error raised by the callback or a signal (Ctrl-C): training stops on it.
     error: Option<PyErr>,
     steps_since_signal_check: u64,
@@ -57,6 +59,20 @@ impl RunHooks for PyHooks {
                 Ok(())
             });
             if let Err(e) = result {
+                self.error = Some(e);
+                return ControlFlow::Break(());
+            }
+        }
+        ControlFlow::Continue(())
+    }
+
+    fn on_eval(&mut self, result: &EvalResult) -> ControlFlow<()> {
+        if let Some(cb) = &self.eval_callback {
+            let outcome = Python::attach(|py| -> PyResult<()> {
+                cb.call1(py, (eval_dict(py, result)?,))?;
+                Ok(())
+            });
+            if let Err(e) = outcome {
                 self.error = Some(e);
                 return ControlFlow::Break(());
             }
@@ -126,10 +142,32 @@ fn resolve(
     Ok(sac)
 }
 
+/// The complete run config (`config.toml`'s text) that [`train`] would start with these
+/// arguments, without training: the preset, `config`'s keys, `seed` and `steps` resolved and
+/// checked.
+#[pyfunction]
+#[pyo3(signature = (env_id=None, env_file=None, env_params=None, config=None, seed=None, steps=None))]
+pub fn resolve_run_config(
+    env_id: Option<String>,
+    env_file: Option<String>,
+    env_params: Option<&Bound<'_, PyDict>>,
+    config: Option<&Bound<'_, PyDict>>,
+    seed: Option<u64>,
+    steps: Option<u64>,
+) -> PyResult<String> {
+    crate::guard(move || {
+        let env = env_config(env_id, env_file, env_params)?;
+        let sac = resolve(&env, config, seed, steps)?;
+        let spec = env.spec().map_err(crate::env_err)?;
+        let env = env.resolved(&spec);
+        Ok(RunConfig { env, sac }.to_toml())
+    })
+}
+
 /// Trains in `out` (a new run folder, or with `resume` an existing one from its newest
 /// checkpoint) and returns the folder and the final deterministic evaluation.
 #[pyfunction]
-#[pyo3(signature = (env_id=None, env_file=None, env_params=None, config=None, out=None, steps=None, seed=None, threads=1, callback=None, force=false, resume=false, allow_env_change=false))]
+#[pyo3(signature = (env_id=None, env_file=None, env_params=None, config=None, out=None, steps=None, seed=None, threads=1, callback=None, force=false, resume=false, allow_env_change=false, eval_callback=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
     py: Python<'py>,
@@ -145,6 +183,7 @@ pub fn train<'py>(
     force: bool,
     resume: bool,
     allow_env_change: bool,
+    eval_callback: Option<Py<PyAny>>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     crate::guard(move || {
         if !(1..=sacsim_envs::MAX_THREADS).contains(&threads) {
@@ -179,6 +218,7 @@ pub fn train<'py>(
         }
         let mut hooks = PyHooks {
             callback,
+            eval_callback,
             error: None,
             steps_since_signal_check: 0,
         };

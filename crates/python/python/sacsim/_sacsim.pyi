@@ -56,8 +56,22 @@ def train(
     force: bool = False,
     resume: bool = False,
     allow_env_change: bool = False,
+    eval_callback: Optional[Callable[[dict[str, Any]], None]] = None,
 ) -> tuple[str, dict[str, Any]]:
     """Trains into a run folder; returns it and the final deterministic evaluation."""
+
+def resolve_run_config(
+    env_id: Optional[str] = None,
+    env_file: Optional[str] = None,
+    env_params: Optional[dict[str, Any]] = None,
+    config: Optional[dict[str, Any]] = None,
+    seed: Optional[int] = None,
+    steps: Optional[int] = None,
+) -> str:
+    """The complete run config (``config.toml``'s text) ``train`` would start with."""
+
+def sac_keys() -> list[str]:
+    """The keys of the ``[sac]`` table, sorted."""
 
 class RawEnv:
     """One environment copy (time-limited)."""

@@ -25,13 +25,16 @@ def train(
     force: bool = False,
     resume: bool = False,
     allow_env_change: bool = False,
+    eval_callback: Optional[Callable[[dict[str, Any]], None]] = None,
 ) -> tuple[str, dict[str, Any]]:
     """Trains with the Rust trainer into a run folder, the same as ``sacsim train`` writes (the
     command line resumes it, and ``train(out=..., resume=True)`` resumes a CLI run).
 
     ``config`` holds ``[sac]`` keys over the env's preset (``{"batch_size": 512}``);
     ``env_params`` the env's parameters (``{"substeps": 12}``); ``callback`` gets each metrics
-    row as a dict. Ctrl-C stops training after saving a checkpoint and raises
+    row as a dict, ``eval_callback`` each evaluation's result (``step``, ``mean_return``,
+    ``returns``, ``success_rate``, ...); an exception raised by either stops training after a
+    checkpoint and is raised again here. Ctrl-C stops training after saving a checkpoint and raises
     ``KeyboardInterrupt``. Returns the run folder and the final deterministic evaluation
     (``mean_return``, ``success_rate``, ...). A resume is refused (``ValueError``, saying what
     changed) when the env's parameters, spec file or robot file changed since the run started,
@@ -52,5 +55,6 @@ def train(
         force,
         resume,
         allow_env_change,
+        eval_callback,
     )
     return run_dir, dict(final)
