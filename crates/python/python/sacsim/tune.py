@@ -405,7 +405,10 @@ def _objective(space: Space, s: Settings) -> Any:
         errors: list[Optional[BaseException]] = [None] * s.seeds_per_trial
         threads_each = max(1, s.threads // s.seeds_per_trial)
 
+        seconds: list[float] = [0.0] * s.seeds_per_trial
+
         def seed(k: int) -> None:
+            start = time.perf_counter()
             try:
                 _, finals[k] = _train(
                     env=s.env,
@@ -422,12 +425,18 @@ def _objective(space: Space, s: Settings) -> Any:
             except BaseException as e:  # noqa: BLE001 - handed to the trial below
                 errors[k] = e
                 run.halt(f"seed {k}: {type(e).__name__}: {e}")
+            finally:
+                seconds[k] = time.perf_counter() - start
 
         workers = [threading.Thread(target=seed, args=(k,), name=f"trial-{trial.number}-seed-{k}") for k in range(s.seeds_per_trial)]
+        started = time.perf_counter()
         for w in workers:
             w.start()
         for w in workers:
             w.join()
+        # The training's own time: each seed's sacsim.train call, and the trial's span of them.
+        trial.set_user_attr("train_seconds", seconds)
+        trial.set_user_attr("train_wall_seconds", time.perf_counter() - started)
         trial.set_user_attr("eval_curve", run.curve)
         diverged = [e for e in errors if isinstance(e, DivergedError)]
         if diverged:
