@@ -250,3 +250,20 @@ def test_the_shipped_space_resolves_for_every_registered_env(repo):
         space = tune.load_space(repo / "assets/tune/sac.toml", env_id)
         names = {p.name for p in space.params}
         assert {"gamma", "learning_rate", "batch_size", "tau", "num_envs", "hidden", "updates_per_step"} == names
+
+
+def test_a_diverged_run_prunes_its_trial_with_the_message(tmp_path):
+    space = tmp_path / "diverge.toml"
+    # Learning rates no network survives: the first updates make a weight infinite.
+    space.write_text(
+        'learning_rate = { type = "float", low = 1e6, high = 1e7, log = true }\n'
+        'learning_starts = { type = "int", low = 100, high = 101 }\n'
+    )
+    out = tmp_path / "o"
+    text = finish(worker("--env", "pendulum", "--space", space, "--study-name", "d", "--trials", 2, "--steps", 1500,
+                         "--seeds-per-trial", 2, "--n-evaluations", 3, "--eval-episodes", 1, "--out", out))
+    assert "no trial completed yet" in text, "the worker carries on and ends normally"
+    study = optuna.load_study(study_name="d", storage=tune._storage(str(out / "study.log"), str(out)))
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.PRUNED] * 2
+    for t in study.trials:
+        assert "training diverged at update" in t.user_attrs["diverged"] and "not finite" in t.user_attrs["diverged"]
