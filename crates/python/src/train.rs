@@ -53,31 +53,13 @@ fn row_dict<'py>(py: Python<'py>, r: &LogRow) -> PyResult<Bound<'py, PyDict>> {
 
 impl RunHooks for PyHooks {
     fn on_log(&mut self, row: &LogRow) -> ControlFlow<()> {
-        if let Some(cb) = &self.callback {
-            let result = Python::attach(|py| -> PyResult<()> {
-                cb.call1(py, (row_dict(py, row)?,))?;
-                Ok(())
-            });
-            if let Err(e) = result {
-                self.error = Some(e);
-                return ControlFlow::Break(());
-            }
-        }
-        ControlFlow::Continue(())
+        call(&self.callback, &mut self.error, |py| row_dict(py, row))
     }
 
     fn on_eval(&mut self, result: &EvalResult) -> ControlFlow<()> {
-        if let Some(cb) = &self.eval_callback {
-            let outcome = Python::attach(|py| -> PyResult<()> {
-                cb.call1(py, (eval_dict(py, result)?,))?;
-                Ok(())
-            });
-            if let Err(e) = outcome {
-                self.error = Some(e);
-                return ControlFlow::Break(());
-            }
-        }
-        ControlFlow::Continue(())
+        call(&self.eval_callback, &mut self.error, |py| {
+            eval_dict(py, result)
+        })
     }
 
     fn should_stop(&mut self) -> bool {
@@ -90,6 +72,25 @@ impl RunHooks for PyHooks {
             }
         }
         self.error.is_some()
+    }
+}
+
+/// Calls the optional Python callback `cb` with the dict `dict` builds; an exception it raises
+/// (or one building the dict) is kept in `error` and stops the run.
+fn call(
+    cb: &Option<Py<PyAny>>,
+    error: &mut Option<PyErr>,
+    dict: impl for<'py> FnOnce(Python<'py>) -> PyResult<Bound<'py, PyDict>>,
+) -> ControlFlow<()> {
+    let Some(cb) = cb else {
+        return ControlFlow::Continue(());
+    };
+    match Python::attach(|py| cb.call1(py, (dict(py)?,)).map(drop)) {
+        Ok(()) => ControlFlow::Continue(()),
+        Err(e) => {
+            *error = Some(e);
+            ControlFlow::Break(())
+        }
     }
 }
 

@@ -128,7 +128,7 @@ def test_load_onnx_acts_as_the_policy(runs, tmp_path):
     with pytest.raises(FileNotFoundError, match="no such ONNX file"):
         sacsim.Policy.load_onnx(tmp_path / "missing.onnx")
     (tmp_path / "other.onnx").write_bytes(b"not a model")
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match=r"other\.onnx: not a readable ONNX model"):
         sacsim.Policy.load_onnx(tmp_path / "other.onnx")
 
 

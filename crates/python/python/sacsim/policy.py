@@ -28,7 +28,10 @@ class _OnnxBackend:
                 "Policy.load_onnx needs the onnxruntime package: pip install onnxruntime"
             ) from e
         self.path = path
-        self.session = onnxruntime.InferenceSession(path, providers=["CPUExecutionProvider"])
+        try:
+            self.session = onnxruntime.InferenceSession(path, providers=["CPUExecutionProvider"])
+        except Exception as e:  # onnxruntime raises its own types for a file it cannot read
+            raise ValueError(f"{path}: not a readable ONNX model: {e}") from e
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         if [i.name for i in inputs] != ["obs"] or [o.name for o in outputs] != ["action"]:
             raise ValueError(
