@@ -358,3 +358,50 @@ fn replay_names_the_action_plots_by_the_actuated_joints_in_action_order() {
         assert!(!text.contains(&absent), "{absent} drawn:\n{text}");
     }
 }
+
+/// A Reacher run recorded on `reacher.urdf`'s text from before its per-engine facts moved into
+/// the file (the same physics, a different hash) evaluates and resumes with no env change; a
+/// record of any other text is still refused.
+#[test]
+fn a_reacher_run_recorded_on_the_earlier_robot_file_still_matches() {
+    let tmp = TempDir::new("bound-earlier-urdf");
+    train_tiny(tmp.path(), "run", &["--env", "reacher"]);
+    let before = ok(tmp.path(), &["eval", "run", "--episodes", "3", "--json"]);
+    // Rewrite the run as the earlier build wrote it: the record's hash and the saved copy.
+    let earlier = std::fs::read_to_string(
+        repo().join("crates/envs/tests/data/reacher_before_engine_facts.urdf"),
+    )
+    .unwrap();
+    let record_path = tmp.path().join("run/env/record.json");
+    let record = std::fs::read_to_string(&record_path).unwrap();
+    let now_hash = sacsim_envs::fnv1a64(sacsim_envs::REACHER_URDF.as_bytes());
+    let old_hash = sacsim_envs::REACHER_URDF_EARLIER[0];
+    assert!(record.contains(&now_hash), "{record}");
+    let as_earlier = record.replace(&now_hash, old_hash).replace(
+        &format!("\"bytes\": {}", sacsim_envs::REACHER_URDF.len()),
+        &format!("\"bytes\": {}", earlier.len()),
+    );
+    std::fs::write(&record_path, &as_earlier).unwrap();
+    std::fs::write(tmp.path().join("run/env/robot-reacher.urdf"), &earlier).unwrap();
+    let (done, after, err) = run_cmd(tmp.path(), &["eval", "run", "--episodes", "3", "--json"]);
+    assert!(done && !err.contains("changed"), "{err}");
+    assert_eq!(mean_return(&after), mean_return(&before));
+    let (done, _, err) = run_cmd(tmp.path(), &["train", "--resume", "run", "--steps", "700"]);
+    assert!(done && !err.contains("changed"), "{err}");
+
+    // Another text of the file is a change: eval is refused, naming the file.
+    let other = earlier.replace("damping=\"1.0\"", "damping=\"1.5\"");
+    let other_record = as_earlier
+        .replace(old_hash, &sacsim_envs::fnv1a64(other.as_bytes()))
+        .replace(
+            &format!("\"bytes\": {}", earlier.len()),
+            &format!("\"bytes\": {}", other.len()),
+        );
+    std::fs::write(&record_path, other_record).unwrap();
+    std::fs::write(tmp.path().join("run/env/robot-reacher.urdf"), &other).unwrap();
+    let e = fails(tmp.path(), &["eval", "run", "--episodes", "1"]);
+    assert!(
+        e.contains("reacher.urdf") && e.contains("has changed"),
+        "{e}"
+    );
+}

@@ -9,6 +9,13 @@
   <material name="tip"><color rgba="0.0 0.8 0.6 1"/></material>
   <material name="base"><color rgba="0.4 0.4 0.4 1"/></material>
 
+  <!-- Substeps per 0.02 s step each engine needs for this arm: 6 rapier solver substeps of
+       3.3 ms (mean fingertip error at most 3.1 mm on the recorded cases clear of the elbow limit,
+       9.3 mm on those that press it, at the soft limit below); 2 RK4 steps of 0.01 s on the
+       chain engine, the reference's own (0.002 mm and 0.17 mm). -->
+  <sacsim:substeps engine="rapier" value="6"/>
+  <sacsim:substeps engine="chain" value="2"/>
+
   <link name="base">
     <visual>
       <origin xyz="0 0 0.01" rpy="0 0 0"/>
@@ -74,11 +81,14 @@
     <dynamics damping="1.0"/>
     <sacsim:armature value="1.0"/>
     <!-- The reference's elbow limit is soft (MuJoCo's default solref 0.02 1, solimp 0.9 0.95
-         0.001 0.5 2). sacsim integrates the same constraint model implicitly (backward Euler),
-         which adds damping, so its time constant and damping ratio are calibrated on the 15
-         recorded cases that press the limit: 0.0225 0.8 sits in the middle of the basin of the
-         worst mean fingertip error (ARCHITECTURE.md, docs/bench/limit_calibration.txt). -->
-    <sacsim:soft_limit solref="0.0225 0.8" solimp="0.9 0.95 0.001 0.5 2"/>
+         0.001 0.5 2), which is the chain engine's own rule for a limit this file gives it no
+         parameters for. On rapier, sacsim integrates the same constraint model implicitly
+         (backward Euler) at the substeps below, which adds damping, so rapier's time constant
+         and damping ratio are calibrated on the 15 recorded cases that press the limit: 0.0225
+         0.8 sits in the middle of the basin of the worst mean fingertip error, and holds on 140
+         cases the calibration never saw (ARCHITECTURE.md, docs/bench/limit_calibration.txt,
+         docs/bench/limit_calibration_heldout.txt). -->
+    <sacsim:soft_limit engine="rapier" solref="0.0225 0.8" solimp="0.9 0.95 0.001 0.5 2"/>
   </joint>
 
   <joint name="fingertip_joint" type="fixed">

@@ -343,11 +343,7 @@ fn load_urdf(
     };
     let to_err = |e: sacsim_sim::UrdfError| reader.bad("urdf", e.to_string());
     let base = path.parent().unwrap_or(Path::new("."));
-    let source = |text: &str, label: String| SourceFile {
-        role: "robot".into(),
-        path: label,
-        text: text.into(),
-    };
+    let source = |text: &str, label: String| SourceFile::new("robot", label, text);
     match from {
         RobotFrom::Given(file) => {
             // A run's saved copy: its text, read as if at the path the spec names (meshes
@@ -660,11 +656,7 @@ fn parse_spec_from(
         end_effector,
         description,
         sources: vec![
-            SourceFile {
-                role: "spec".into(),
-                path: source_name.clone(),
-                text: text.into(),
-            },
+            SourceFile::new("spec", source_name.clone(), text),
             robot_file,
         ],
     };

@@ -10,15 +10,22 @@ use crate::{
 
 /// The arm's URDF, compiled in so the environment works wherever the binary runs.
 pub const REACHER_URDF: &str = include_str!("../../../assets/urdf/reacher.urdf");
+/// FNV-1a hashes of earlier texts of `reacher.urdf` that give the physics of today's, so that a
+/// run recorded on one still matches: `535c278f79c2c949`, the text before the rapier-calibrated
+/// elbow limit was qualified `engine="rapier"` and the substeps per engine moved into the file
+/// (the chain engine then had MuJoCo's default limit and 2 substeps from this module, as it now
+/// has by its own rule and the file's `<sacsim:substeps>`; `tests/earlier_urdf.rs` proves it).
+pub const REACHER_URDF_EARLIER: &[&str] = &["535c278f79c2c949"];
 /// Physics time per environment step (s): the reference's 2 frames of 0.01 s.
 pub const REACHER_DT: f64 = 0.02;
-/// Default substeps per environment step on the chain engine: RK4 steps, the reference's own
-/// 2 x 0.01 s (mean fingertip error at most 0.002 mm on the recorded cases clear
+/// Default substeps per environment step on the chain engine, as `reacher.urdf`'s
+/// `<sacsim:substeps engine="chain">` declares them (a test checks they agree): RK4 steps, the
+/// reference's own 2 x 0.01 s (mean fingertip error at most 0.002 mm on the recorded cases clear
 /// of the elbow limit, 0.17 mm on those that press it).
 pub const REACHER_CHAIN_SUBSTEPS: usize = 2;
-/// Default solver substeps per environment step on rapier, the default engine (each 0.02 / 6 =
-/// 3.3 ms): mean
-/// fingertip error at most 3.1 mm on the clear cases, 9.3 mm on the limit cases.
+/// Default solver substeps per environment step on rapier, the default engine, as
+/// `reacher.urdf`'s `<sacsim:substeps engine="rapier">` declares them (each 0.02 / 6 = 3.3 ms):
+/// mean fingertip error at most 3.1 mm on the clear cases, 9.3 mm on the limit cases.
 pub const REACHER_RAPIER_SUBSTEPS: usize = 6;
 /// High-fidelity solver substeps on rapier (each 1.7 ms): at most 1.6 mm on the clear cases,
 /// 8.4 mm on the limit cases.
@@ -49,10 +56,11 @@ pub struct ReacherOptions {
     /// [`REACHER_RAPIER_SUBSTEPS`]), RK4 steps on the chain engine ([`REACHER_CHAIN_SUBSTEPS`],
     /// the reference's).
     pub substeps: usize,
-    /// The physics engine. Default [`EngineKind::Rapier`], whose elbow takes the URDF's soft limit,
-    /// calibrated for rapier's integration. [`EngineKind::Chain`] integrates as the reference does,
-    /// with the reference's own soft-limit parameters (MuJoCo's defaults): MuJoCo-exact
-    /// dynamics for fidelity checks and fast contact-free training.
+    /// The physics engine. Default [`EngineKind::Rapier`], whose elbow takes the soft limit
+    /// `reacher.urdf` calibrates for rapier's integration. [`EngineKind::Chain`] integrates as the
+    /// reference does, and its own rule gives the elbow the reference's soft-limit parameters
+    /// (MuJoCo's defaults): MuJoCo-exact dynamics for fidelity checks and fast contact-free
+    /// training.
     pub engine: EngineKind,
     /// Replaces the elbow's soft limit of `reacher.urdf` (for calibration: `sacsim bench
     /// fidelity --solref`). Default `None`: the URDF's.
@@ -76,18 +84,33 @@ impl ReacherOptions {
         }
     }
 
-    /// `engine` at its usual substeps ([`REACHER_CHAIN_SUBSTEPS`] or
+    /// `engine` at the substeps `reacher.urdf` asks of it ([`REACHER_CHAIN_SUBSTEPS`] or
     /// [`REACHER_RAPIER_SUBSTEPS`]).
     pub fn on(engine: EngineKind) -> Self {
         ReacherOptions {
-            substeps: match engine {
-                EngineKind::Chain => REACHER_CHAIN_SUBSTEPS,
-                EngineKind::Rapier => REACHER_RAPIER_SUBSTEPS,
-            },
+            substeps: default_substeps(engine),
             engine,
             elbow_soft_limit: None,
         }
     }
+}
+
+/// The arm of `reacher.urdf`, read once.
+fn arm_description() -> &'static RobotDescription {
+    static ARM: std::sync::OnceLock<RobotDescription> = std::sync::OnceLock::new();
+    ARM.get_or_init(|| {
+        RobotDescription::from_str_with_base(
+            REACHER_URDF,
+            "assets/urdf/reacher.urdf",
+            std::path::Path::new("assets/urdf"),
+        )
+        .expect("the compiled-in reacher.urdf is valid (every test builds it)")
+    })
+}
+
+/// The substeps `reacher.urdf` asks of `engine` (1 for an engine it names none for).
+fn default_substeps(engine: EngineKind) -> usize {
+    arm_description().substeps_on(engine).unwrap_or(1)
 }
 
 impl Default for ReacherOptions {
@@ -159,18 +182,8 @@ impl Reacher {
                 "reacher substeps is 0: expected at least 1".into(),
             ));
         }
-        let mut description = RobotDescription::from_str_with_base(
-            REACHER_URDF,
-            "assets/urdf/reacher.urdf",
-            std::path::Path::new("assets/urdf"),
-        )
-        .map_err(|e| EnvError::BadOption(e.to_string()))?;
-        let elbow = match (options.elbow_soft_limit, options.engine) {
-            (Some(soft), _) => Some(soft),
-            (None, EngineKind::Chain) => Some(SoftLimit::default()),
-            (None, EngineKind::Rapier) => None,
-        };
-        if let Some(soft) = elbow {
+        let mut description = arm_description().clone();
+        if let Some(soft) = options.elbow_soft_limit {
             if !(soft.timeconst > 0.0 && soft.dampratio > 0.0) {
                 return Err(EnvError::BadOption(format!(
                     "reacher elbow solref {} {}: expected a time constant and a damping ratio > 0",
@@ -178,7 +191,7 @@ impl Reacher {
                 )));
             }
             for j in description.joints.iter_mut().filter(|j| j.name == "joint1") {
-                j.soft_limit = Some(soft);
+                j.set_soft_limit(soft);
             }
         }
         let params = SimParameters {
@@ -478,11 +491,10 @@ pub(crate) fn registration() -> crate::Registration {
             success_threshold: None,
             physics: bound.clone(),
             params: bound,
-            sources: vec![crate::SourceFile {
-                role: "robot".into(),
-                path: "assets/urdf/reacher.urdf (built in)".into(),
-                text: REACHER_URDF.into(),
-            }],
+            sources: vec![
+                crate::SourceFile::new("robot", "assets/urdf/reacher.urdf (built in)", REACHER_URDF)
+                    .with_same_physics_as(REACHER_URDF_EARLIER),
+            ],
             preset,
             sac_v_reward_scale: 20.0,
             constructor: std::sync::Arc::new(move || {
@@ -523,19 +535,21 @@ pub(crate) fn bind(params: &crate::EnvParams) -> Result<(ReacherOptions, String)
 }
 
 /// Where the elbow's soft limit comes from on `engine` when nothing replaces it.
-pub(crate) fn elbow_limit_source(engine: EngineKind) -> &'static str {
-    match engine {
-        EngineKind::Rapier => "elbow limit as in reacher.urdf",
-        EngineKind::Chain => "elbow limit with MuJoCo's default solref and solimp",
+pub(crate) fn elbow_limit_source(engine: EngineKind) -> String {
+    let elbow = arm_description().joints.iter().find(|j| j.name == "joint1");
+    match elbow.and_then(|j| j.soft_limit_on(engine)) {
+        Some(_) => "elbow limit as in reacher.urdf".into(),
+        None => format!(
+            "elbow limit as {engine}'s rule: {}",
+            engine.undeclared_limit()
+        ),
     }
 }
 
-/// The substeps `sacsim bench fidelity` sweeps on `engine` by default.
+/// The substeps `sacsim bench fidelity` sweeps on `engine` by default: the engine's sweep around
+/// the substeps `reacher.urdf` asks of it.
 pub(crate) fn fidelity_sweep(engine: EngineKind) -> Vec<usize> {
-    match engine {
-        EngineKind::Rapier => vec![2, 4, 6, 8, 12, 16],
-        EngineKind::Chain => vec![1, 2, 4],
-    }
+    engine.fidelity_sweep(default_substeps(engine))
 }
 
 /// What a Reacher run saved before format 4 (which records every parameter) meant by the

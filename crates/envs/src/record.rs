@@ -18,6 +18,28 @@ pub struct SourceFile {
     pub path: String,
     /// Its text.
     pub text: Arc<str>,
+    /// FNV-1a hashes of earlier texts of this file that give the same physics: a compiled-in
+    /// file that moved a fact into it (or out of it) without changing what any engine steps, a
+    /// move a test proves. A run recorded on one of them still matches.
+    pub same_physics_as: Vec<String>,
+}
+
+impl SourceFile {
+    /// A file with the role `role` (`"spec"` or `"robot"`), read from `path`.
+    pub fn new(role: &str, path: impl Into<String>, text: impl Into<Arc<str>>) -> Self {
+        SourceFile {
+            role: role.into(),
+            path: path.into(),
+            text: text.into(),
+            same_physics_as: Vec::new(),
+        }
+    }
+
+    /// The same file, whose earlier texts of hash `hashes` give the same physics.
+    pub fn with_same_physics_as(mut self, hashes: &[&str]) -> Self {
+        self.same_physics_as = hashes.iter().map(|h| h.to_string()).collect();
+        self
+    }
 }
 
 /// FNV-1a (64 bit) of `bytes`, as 16 hex digits: the content hash of checkpoints and records.
@@ -41,6 +63,17 @@ pub struct RecordedFile {
     pub fnv1a64: String,
     /// Its size in bytes.
     pub bytes: usize,
+    /// Hashes of earlier texts that give the same physics ([`SourceFile::same_physics_as`]):
+    /// known to the build, never saved.
+    #[serde(skip)]
+    pub same_physics_as: Vec<String>,
+}
+
+impl RecordedFile {
+    /// Whether this file (as it is now) gives the physics of `earlier` (as it was recorded).
+    fn has_the_physics_of(&self, earlier: &RecordedFile) -> bool {
+        self.fnv1a64 == earlier.fnv1a64 || self.same_physics_as.contains(&earlier.fnv1a64)
+    }
 }
 
 /// The fingerprint of an environment: everything that defines it. Two envs with equal
@@ -86,6 +119,7 @@ impl EnvRecord {
                     path: f.path.clone(),
                     fnv1a64: fnv1a64(f.text.as_bytes()),
                     bytes: f.text.len(),
+                    same_physics_as: f.same_physics_as.clone(),
                 })
                 .collect(),
             sacsim_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -95,6 +129,24 @@ impl EnvRecord {
     /// The fingerprint: FNV-1a over the id, the dimensions, the episode length, the physics and
     /// each file's role and content hash.
     pub fn fingerprint(&self) -> String {
+        self.fingerprint_with(None)
+    }
+
+    /// Every fingerprint an earlier record of this env may carry and still match it: the
+    /// [`Self::fingerprint`] first, then one per earlier text of a file that gives the same
+    /// physics ([`SourceFile::same_physics_as`]).
+    pub fn fingerprints(&self) -> Vec<String> {
+        let mut out = vec![self.fingerprint()];
+        for (i, f) in self.files.iter().enumerate() {
+            for earlier in &f.same_physics_as {
+                out.push(self.fingerprint_with(Some((i, earlier))));
+            }
+        }
+        out
+    }
+
+    /// The fingerprint, with file `i`'s hash taken as `hash` when `replace` is `Some((i, hash))`.
+    fn fingerprint_with(&self, replace: Option<(usize, &str)>) -> String {
         let mut text = format!(
             "{}\n{} {} {}\n",
             self.id, self.obs_dim, self.act_dim, self.max_episode_steps
@@ -102,8 +154,12 @@ impl EnvRecord {
         for (k, v) in &self.physics {
             text.push_str(&format!("{k}={v}\n"));
         }
-        for f in &self.files {
-            text.push_str(&format!("{} {}\n", f.role, f.fnv1a64));
+        for (i, f) in self.files.iter().enumerate() {
+            let hash = match replace {
+                Some((j, h)) if j == i => h,
+                _ => f.fnv1a64.as_str(),
+            };
+            text.push_str(&format!("{} {hash}\n", f.role));
         }
         fnv1a64(text.as_bytes())
     }
@@ -138,7 +194,7 @@ impl EnvRecord {
         }
         for f in &self.files {
             match now.files.iter().find(|g| g.role == f.role) {
-                Some(g) if g.fnv1a64 != f.fnv1a64 => out.push(format!(
+                Some(g) if !g.has_the_physics_of(f) => out.push(format!(
                     "the {} file {} has changed (fnv1a {} {} bytes, was {} {} bytes)",
                     f.role, g.path, g.fnv1a64, g.bytes, f.fnv1a64, f.bytes
                 )),

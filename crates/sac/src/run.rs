@@ -136,7 +136,7 @@ fn check_env_unchanged(
     let changes = match run_folder::read_env_record(dir)? {
         Some(saved) => saved.record.differences(&now),
         None => match crate::saved_env_fingerprint(checkpoint)? {
-            Some(f) if f != now.fingerprint() => vec![format!(
+            Some(f) if !now.fingerprints().contains(&f) => vec![format!(
                 "its fingerprint is {}, the checkpoint's {f}",
                 now.fingerprint()
             )],

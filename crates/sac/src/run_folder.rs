@@ -557,11 +557,7 @@ pub fn read_env_record(dir: &Path) -> Result<Option<SavedEnv>> {
                 f.fnv1a64
             );
         }
-        files.push(sacsim_envs::SourceFile {
-            role: f.role.clone(),
-            path: f.path.clone(),
-            text: text.into(),
-        });
+        files.push(sacsim_envs::SourceFile::new(&f.role, f.path.clone(), text));
     }
     Ok(Some(SavedEnv {
         record: saved.record,

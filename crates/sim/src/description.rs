@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use quick_xml::events::{BytesStart, Event};
 use rapier3d_urdf::urdf_rs;
 
-use crate::UrdfError;
 pub use crate::math::Transform;
+use crate::{EngineKind, UrdfError};
 
 /// The kind of a URDF joint that sacsim simulates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -133,11 +133,34 @@ pub struct JointInfo {
     /// Gear from the joint's `<transmission>` `<mechanicalReduction>`: the joint effort is
     /// `gear * control`. 1 unless declared.
     pub gear: f64,
-    /// MuJoCo-style soft position limit from the `<sacsim:soft_limit>` extension; `None` (a hard
-    /// limit) unless declared.
+    /// MuJoCo-style soft position limit from a `<sacsim:soft_limit>` extension that names no
+    /// engine; `None` unless declared. What an engine does with a limit nothing declares is the
+    /// engine's own rule (rapier: a hard limit; chain: MuJoCo's defaults).
     pub soft_limit: Option<SoftLimit>,
+    /// Soft limits declared for one engine (`<sacsim:soft_limit engine="rapier" ..>`, for
+    /// example parameters calibrated to that engine's integrator): on that engine they take the
+    /// place of [`Self::soft_limit`]. At most one per engine.
+    pub engine_soft_limits: Vec<(EngineKind, SoftLimit)>,
     /// Index of this joint's coordinate in `q`/`qd`; `None` for fixed joints.
     pub dof: Option<usize>,
+}
+
+impl JointInfo {
+    /// The soft limit the file declares for `engine`: its engine-qualified one, else the one
+    /// that names no engine, else `None`.
+    pub fn soft_limit_on(&self, engine: EngineKind) -> Option<SoftLimit> {
+        self.engine_soft_limits
+            .iter()
+            .find(|(e, _)| *e == engine)
+            .map(|(_, s)| *s)
+            .or(self.soft_limit)
+    }
+
+    /// Replaces every soft limit the file declares (on every engine) with `soft`.
+    pub fn set_soft_limit(&mut self, soft: SoftLimit) {
+        self.soft_limit = Some(soft);
+        self.engine_soft_limits.clear();
+    }
 }
 
 /// A soft position limit with MuJoCo's constraint parameters, from
@@ -227,6 +250,11 @@ pub struct RobotDescription {
     pub warnings: Vec<String>,
     /// The root link's name.
     pub root: String,
+    /// Substeps per control step the file asks of an engine
+    /// (`<sacsim:substeps engine=".." value=".."/>` directly inside `<robot>`): how finely that
+    /// engine must integrate this robot for the fidelity its parameters were calibrated at. A
+    /// task that sets no substeps of its own uses them. At most one per engine.
+    pub engine_substeps: Vec<(EngineKind, usize)>,
     pub(crate) urdf: urdf_rs::Robot,
 }
 
@@ -239,8 +267,12 @@ struct Extras {
     gear: HashMap<String, f64>,
     /// Joints that have a `<limit>` element.
     has_limit: Vec<String>,
-    /// Joint name -> soft limit.
+    /// Joint name -> soft limit naming no engine.
     soft_limit: HashMap<String, SoftLimit>,
+    /// Joint name -> soft limits qualified by engine, in file order.
+    engine_soft_limit: HashMap<String, Vec<(EngineKind, SoftLimit)>>,
+    /// `<sacsim:substeps>` per engine, in file order.
+    engine_substeps: Vec<(EngineKind, usize)>,
     /// The elements directly inside `<robot>`, in file order.
     top: Vec<TopElement>,
     /// Things to tell the user (e.g. a transmission read as gear 1).
@@ -362,6 +394,14 @@ fn urdf_rs_message(e: &urdf_rs::UrdfError) -> String {
 }
 
 impl RobotDescription {
+    /// The substeps the file asks of `engine` (`<sacsim:substeps>`), if it names them.
+    pub fn substeps_on(&self, engine: EngineKind) -> Option<usize> {
+        self.engine_substeps
+            .iter()
+            .find(|(e, _)| *e == engine)
+            .map(|(_, n)| *n)
+    }
+
     /// Reads and validates a URDF file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, UrdfError> {
         let path = path.as_ref();
@@ -414,7 +454,9 @@ impl RobotDescription {
     }
 }
 
-const NON_NUMERIC_ATTRIBUTES: &[&str] = &["name", "filename", "link", "joint", "type", "version"];
+const NON_NUMERIC_ATTRIBUTES: &[&str] = &[
+    "name", "filename", "link", "joint", "type", "version", "engine",
+];
 
 fn element_context(stack: &[String], here: &str) -> String {
     let mut parts: Vec<&str> = stack.iter().map(String::as_str).skip(1).collect();
@@ -465,6 +507,30 @@ fn parse_number(text: &str, path: &Path, element: &str, attr: &str) -> Result<f6
         });
     }
     Ok(value)
+}
+
+/// The most substeps a `<sacsim:substeps>` may ask for.
+pub const MAX_SUBSTEPS: usize = 1000;
+
+/// The engine an extension element names in its `engine` attribute, if any.
+fn engine_attribute(
+    e: &BytesStart,
+    path: &Path,
+    context: &str,
+) -> Result<Option<EngineKind>, UrdfError> {
+    let Some(name) = attribute(e, "engine") else {
+        return Ok(None);
+    };
+    EngineKind::parse(&name)
+        .map(Some)
+        .ok_or_else(|| UrdfError::Invalid {
+            path: path.to_path_buf(),
+            element: context.to_string(),
+            message: format!(
+                "'engine' is \"{name}\": expected {}",
+                EngineKind::expected()
+            ),
+        })
 }
 
 /// Reads `solref` and `solimp` of a `<sacsim:soft_limit>` element, checking every value.
@@ -728,7 +794,58 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                             });
                         };
                         let soft = parse_soft_limit(e, path, &context)?;
-                        extras.soft_limit.insert(j, soft);
+                        let twice = |what: String| UrdfError::Invalid {
+                            path: path.to_path_buf(),
+                            element: context.clone(),
+                            message: format!(
+                                "a second <sacsim:soft_limit> {what} for joint \"{j}\": expected at most one per engine, and one naming none"
+                            ),
+                        };
+                        match engine_attribute(e, path, &context)? {
+                            None => {
+                                if extras.soft_limit.insert(j.clone(), soft).is_some() {
+                                    return Err(twice("naming no engine".into()));
+                                }
+                            }
+                            Some(engine) => {
+                                let list = extras.engine_soft_limit.entry(j.clone()).or_default();
+                                if list.iter().any(|(e, _)| *e == engine) {
+                                    return Err(twice(format!("on engine \"{engine}\"")));
+                                }
+                                list.push((engine, soft));
+                            }
+                        }
+                    }
+                    "sacsim:substeps" => {
+                        let invalid = |message: String| UrdfError::Invalid {
+                            path: path.to_path_buf(),
+                            element: context.clone(),
+                            message,
+                        };
+                        if depth != 1 {
+                            return Err(invalid(
+                                "<sacsim:substeps> belongs directly inside <robot>".into(),
+                            ));
+                        }
+                        let Some(engine) = engine_attribute(e, path, &context)? else {
+                            return Err(invalid(format!(
+                                "'engine' is missing: expected {}",
+                                EngineKind::expected()
+                            )));
+                        };
+                        let text = attribute(e, "value").unwrap_or_default();
+                        let v = parse_number(&text, path, &context, "value")?;
+                        if !(v >= 1.0 && v <= MAX_SUBSTEPS as f64 && v.fract() == 0.0) {
+                            return Err(invalid(format!(
+                                "'value' is \"{text}\": expected a whole number of substeps from 1 to {MAX_SUBSTEPS}"
+                            )));
+                        }
+                        if extras.engine_substeps.iter().any(|(e, _)| *e == engine) {
+                            return Err(invalid(format!(
+                                "a second <sacsim:substeps> for engine \"{engine}\": expected at most one per engine"
+                            )));
+                        }
+                        extras.engine_substeps.push((engine, v as usize));
                     }
                     "transmission" if depth == 1 => {
                         transmission_joints.clear();
@@ -888,6 +1005,7 @@ fn build(
         links,
         joints,
         warnings,
+        engine_substeps: extras.engine_substeps.clone(),
         urdf,
     })
 }
@@ -1211,6 +1329,11 @@ fn read_joints(
             armature: extras.armature.get(&j.name).copied().unwrap_or(0.0),
             gear,
             soft_limit: extras.soft_limit.get(&j.name).copied(),
+            engine_soft_limits: extras
+                .engine_soft_limit
+                .get(&j.name)
+                .cloned()
+                .unwrap_or_default(),
             dof: this_dof,
         });
     }
@@ -1229,7 +1352,11 @@ fn check_extensions(joints: &[JointInfo], extras: &Extras, path: &Path) -> Resul
             ));
         }
     }
-    for name in extras.soft_limit.keys() {
+    for name in extras
+        .soft_limit
+        .keys()
+        .chain(extras.engine_soft_limit.keys())
+    {
         let limited = joints
             .iter()
             .any(|j| &j.name == name && (j.lower.is_finite() || j.upper.is_finite()));

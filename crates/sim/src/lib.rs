@@ -19,7 +19,12 @@
 //! - limits: the standard `<limit lower upper>`, hard on rapier (its multibody limit), soft with
 //!   MuJoCo's default parameters on the chain engine; the extension
 //!   element `<sacsim:soft_limit solref=".." solimp=".."/>` inside the `<joint>` makes it a
-//!   MuJoCo-style soft limit with MuJoCo's own parameters ([`SoftLimit`]);
+//!   MuJoCo-style soft limit with MuJoCo's own parameters ([`SoftLimit`]), on every engine, or
+//!   on one engine with `engine="rapier"` (parameters calibrated to that engine's integrator;
+//!   [`JointInfo::soft_limit_on`]);
+//! - substeps: `<sacsim:substeps engine="rapier" value="6"/>` directly inside `<robot>` says how
+//!   finely an engine must integrate this robot ([`RobotDescription::substeps_on`]), for a task
+//!   that sets none of its own;
 //! - gear: a `<transmission>`'s `<mechanicalReduction>` (1 when absent): joint effort =
 //!   `gear * control`;
 //! - armature (reflected rotor inertia, added to the joint-space mass matrix): the extension

@@ -167,8 +167,8 @@ fn identical_runs_are_bitwise_equal() {
 fn joint_limit_holds() {
     let mut sim = Simulation::from_file(asset("reacher.urdf"), SimParameters::default()).unwrap();
     let soft = sim.description().joints[1]
-        .soft_limit
-        .expect("the elbow's limit is soft");
+        .soft_limit_on(sacsim_sim::EngineKind::Rapier)
+        .expect("the elbow's limit is soft on rapier");
     let mut max_q: f64 = 0.0;
     for _ in 0..400 {
         sim.step(&[0.0, 1.0]).unwrap();

@@ -229,6 +229,89 @@ fn bad_soft_limits_are_refused_with_their_element() {
 }
 
 #[test]
+fn engine_qualified_soft_limits_and_substeps() {
+    let robot = |top: &str, soft: &str| {
+        format!(
+            r#"<robot name="r" xmlns:sacsim="urn:sacsim">{top}<link name="a"/><link name="b"/>
+<joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="1" velocity="1"/>{soft}</joint></robot>"#
+        )
+    };
+    let load = |text: &str| {
+        sacsim_sim::RobotDescription::from_str_with_base(
+            text,
+            "engines.urdf",
+            std::path::Path::new("."),
+        )
+    };
+    let cases = [
+        (
+            robot("", r#"<sacsim:soft_limit engine="mujoco"/>"#),
+            r#"'engine' is "mujoco": expected "rapier" or "chain""#,
+        ),
+        (
+            robot(
+                "",
+                r#"<sacsim:soft_limit engine="rapier"/><sacsim:soft_limit engine="rapier"/>"#,
+            ),
+            r#"a second <sacsim:soft_limit> on engine "rapier" for joint "j""#,
+        ),
+        (
+            robot("", r#"<sacsim:soft_limit/><sacsim:soft_limit/>"#),
+            "a second <sacsim:soft_limit> naming no engine",
+        ),
+        (
+            robot(r#"<sacsim:substeps value="4"/>"#, ""),
+            "'engine' is missing",
+        ),
+        (
+            robot(r#"<sacsim:substeps engine="rapier" value="0"/>"#, ""),
+            "expected a whole number of substeps from 1 to 1000",
+        ),
+        (
+            robot(r#"<sacsim:substeps engine="rapier" value="2.5"/>"#, ""),
+            "expected a whole number of substeps",
+        ),
+        (
+            robot(
+                r#"<sacsim:substeps engine="chain" value="2"/><sacsim:substeps engine="chain" value="3"/>"#,
+                "",
+            ),
+            r#"a second <sacsim:substeps> for engine "chain""#,
+        ),
+        (
+            robot("", r#"<sacsim:substeps engine="chain" value="2"/>"#),
+            "belongs directly inside <robot>",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = load(&text).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("engines.urdf") && m.contains(want) && e.line().is_some(),
+            "{want}: {m}"
+        );
+    }
+    let d = load(&robot(
+        r#"<sacsim:substeps engine="chain" value="3"/>"#,
+        r#"<sacsim:soft_limit solref="0.03 1"/><sacsim:soft_limit engine="rapier" solref="0.05 0.7"/>"#,
+    ))
+    .unwrap();
+    use sacsim_sim::EngineKind::{Chain, Rapier};
+    assert_eq!(d.substeps_on(Chain), Some(3));
+    assert_eq!(d.substeps_on(Rapier), None);
+    let j = &d.joints[0];
+    assert_eq!(j.soft_limit_on(Rapier).unwrap().timeconst, 0.05);
+    assert_eq!(j.soft_limit_on(Chain).unwrap().timeconst, 0.03);
+    let mut j = j.clone();
+    j.set_soft_limit(sacsim_sim::SoftLimit::default());
+    assert_eq!(
+        j.soft_limit_on(Rapier),
+        Some(sacsim_sim::SoftLimit::default())
+    );
+}
+
+#[test]
 fn unexpanded_xacro_is_refused_with_the_line_and_a_hint() {
     let text = two_links(
         "<joint name=\"j\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/>\n<origin xyz=\"$(optenv HUSKY_IMU_XYZ 0.19 0 0.149)\"/></joint>",

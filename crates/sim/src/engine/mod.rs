@@ -62,6 +62,27 @@ impl EngineKind {
         }
     }
 
+    /// What this engine does with a position limit the robot file gives no soft limit for.
+    pub fn undeclared_limit(self) -> &'static str {
+        match self {
+            EngineKind::Rapier => "a hard limit (rapier's)",
+            EngineKind::Chain => "a soft limit at MuJoCo's default solref and solimp",
+        }
+    }
+
+    /// The substeps a fidelity sweep tries around `default`: rapier's first-order substeps
+    /// converge slowly, so its sweep is wide (`default` x 1/3, 2/3, 1, 4/3, 2, 8/3); RK4
+    /// converges fast (`default` / 2, `default`, 2 `default`). At least 1, without repeats.
+    pub fn fidelity_sweep(self, default: usize) -> Vec<usize> {
+        let mut sweep: Vec<usize> = match self {
+            EngineKind::Rapier => [1, 2, 3, 4, 6, 8].map(|k| default * k / 3).to_vec(),
+            EngineKind::Chain => vec![default / 2, default, default * 2],
+        };
+        sweep.iter_mut().for_each(|n| *n = (*n).max(1));
+        sweep.dedup();
+        sweep
+    }
+
     /// Builds this engine's backend for `description` (validated) with `params` (validated).
     pub(crate) fn build(
         self,
@@ -128,5 +149,18 @@ mod tests {
         }
         assert_eq!(EngineKind::default(), EngineKind::ALL[0]);
         assert_eq!(EngineKind::parse("mujoco"), None);
+    }
+
+    /// The Reacher's sweeps (6 rapier substeps, 2 RK4 steps) are those `bench fidelity` has
+    /// always swept.
+    #[test]
+    fn fidelity_sweeps_span_the_default() {
+        assert_eq!(
+            EngineKind::Rapier.fidelity_sweep(6),
+            vec![2, 4, 6, 8, 12, 16]
+        );
+        assert_eq!(EngineKind::Chain.fidelity_sweep(2), vec![1, 2, 4]);
+        assert_eq!(EngineKind::Chain.fidelity_sweep(1), vec![1, 2]);
+        assert_eq!(EngineKind::Rapier.fidelity_sweep(1), vec![1, 2]);
     }
 }

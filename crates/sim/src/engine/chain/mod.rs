@@ -15,7 +15,8 @@
 //!
 //! A step of `dt` is `substeps` classic RK4 steps laid out as MuJoCo's `mj_RungeKutta` does
 //! (stage states from the start state, the final update with the weighted stage velocities and
-//! accelerations). A limit without `<sacsim:soft_limit>` gets MuJoCo's default parameters.
+//! accelerations). This engine's own rule: every limit is soft; one the file gives no
+//! `<sacsim:soft_limit>` for (naming this engine or none) gets MuJoCo's default parameters.
 
 mod bias;
 mod constraints;
@@ -170,7 +171,7 @@ impl Chain {
                     damping: j.damping,
                     armature: j.armature,
                     limits: [j.lower, j.upper],
-                    soft: j.soft_limit.unwrap_or_default(),
+                    soft: j.soft_limit_on(EngineKind::Chain).unwrap_or_default(),
                     invweight0: 0.0,
                 });
             }

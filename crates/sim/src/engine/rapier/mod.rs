@@ -8,7 +8,7 @@ use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use std::path::Path;
 
-use crate::engine::Backend;
+use crate::engine::{Backend, EngineKind};
 use crate::{
     JointKind, PositionServo, RobotDescription, SimError, SimParameters, SoftLimit, Transform,
 };
@@ -126,7 +126,7 @@ impl RapierBackend {
                     parent: h.link1,
                     limits: [joint.lower, joint.upper],
                     damping: joint.damping as Real,
-                    soft: joint.soft_limit.map(|s| (s, 0.0)),
+                    soft: joint.soft_limit_on(EngineKind::Rapier).map(|s| (s, 0.0)),
                     motor: false,
                 });
             }
