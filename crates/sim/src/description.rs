@@ -101,6 +101,8 @@ pub struct LinkInfo {
     pub inertia: [[f64; 3]; 3],
     /// Visual geometry, for rendering.
     pub visuals: Vec<Visual>,
+    /// Collision geometry (`<collision>` primitives; meshes are skipped with a warning).
+    pub collisions: Vec<crate::Collision>,
 }
 
 /// A joint of a robot description, with every physical parameter sacsim reads from the URDF.
@@ -255,6 +257,9 @@ pub struct RobotDescription {
     /// engine must integrate this robot for the fidelity its parameters were calibrated at. A
     /// task that sets no substeps of its own uses them. At most one per engine.
     pub engine_substeps: Vec<(EngineKind, usize)>,
+    /// Whether links of this robot that no joint joins touch each other
+    /// (`<sacsim:self_collision/>` directly inside `<robot>`; off by default, as in Bullet).
+    pub self_collision: bool,
     pub(crate) urdf: urdf_rs::Robot,
 }
 
@@ -273,6 +278,10 @@ struct Extras {
     engine_soft_limit: HashMap<String, Vec<(EngineKind, SoftLimit)>>,
     /// `<sacsim:substeps>` per engine, in file order.
     engine_substeps: Vec<(EngineKind, usize)>,
+    /// Link name -> `<sacsim:friction>` of its collision geometry.
+    friction: HashMap<String, f64>,
+    /// Whether `<sacsim:self_collision/>` is there.
+    self_collision: bool,
     /// The elements directly inside `<robot>`, in file order.
     top: Vec<TopElement>,
     /// Things to tell the user (e.g. a transmission read as gear 1).
@@ -712,6 +721,7 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
     let mut tags: Vec<String> = Vec::new();
     let mut extras = Extras::default();
     let mut current_joint: Option<String> = None;
+    let mut current_link: Option<String> = None;
     let mut transmission_joints: Vec<String> = Vec::new();
     let mut transmission_gear: Option<f64> = None;
     let mut in_reduction = false;
@@ -753,6 +763,40 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                     "joint" if depth == 1 => {
                         let name = simulated_joint(e, path)?;
                         current_joint = Some(name);
+                    }
+                    "link" if depth == 1 => current_link = attribute(e, "name"),
+                    "sacsim:friction" => {
+                        let Some(l) = current_link.clone().filter(|_| depth == 2) else {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: "<sacsim:friction> belongs directly inside a <link>"
+                                    .into(),
+                            });
+                        };
+                        let text = attribute(e, "value").unwrap_or_default();
+                        let v = parse_number(&text, path, &context, "value")?;
+                        if !(0.0..=100.0).contains(&v) {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: format!(
+                                    "friction is {v}: expected a coefficient in [0, 100]"
+                                ),
+                            });
+                        }
+                        extras.friction.insert(l, v);
+                    }
+                    "sacsim:self_collision" => {
+                        if depth != 1 {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: "<sacsim:self_collision/> belongs directly inside <robot>"
+                                    .into(),
+                            });
+                        }
+                        extras.self_collision = true;
                     }
                     "joint" if in_transmission => {
                         if let Some(n) = attribute(e, "name") {
@@ -882,6 +926,7 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                 }
                 match tag.as_str() {
                     "joint" if stack.len() == 1 => current_joint = None,
+                    "link" if stack.len() == 1 => current_link = None,
                     "mechanicalReduction" => in_reduction = false,
                     "transmission" if stack.len() == 1 => {
                         if let Some(g) = transmission_gear {
@@ -995,7 +1040,7 @@ fn build(
 ) -> Result<RobotDescription, UrdfError> {
     let root = tree_root(&urdf, &path)?;
     let mut warnings = Vec::new();
-    let links = read_links(&urdf, &path, base_dir, &mut warnings)?;
+    let links = read_links(&urdf, extras, &path, base_dir, &mut warnings)?;
     let joints = read_joints(&mut urdf, extras, &path, &mut warnings)?;
     check_extensions(&joints, extras, &path)?;
     Ok(RobotDescription {
@@ -1006,6 +1051,7 @@ fn build(
         joints,
         warnings,
         engine_substeps: extras.engine_substeps.clone(),
+        self_collision: extras.self_collision,
         urdf,
     })
 }
@@ -1112,8 +1158,57 @@ fn tree_root(urdf: &urdf_rs::Robot, path: &Path) -> Result<usize, UrdfError> {
 
 /// Every link's mass, inertia and visuals, validated (meshes kept as paths, with a warning for
 /// each collision mesh skipped).
+/// A link's `<collision>` primitives as engine-neutral shapes (meshes are left out: the caller
+/// warns about them).
+fn read_collisions(
+    l: &urdf_rs::Link,
+    friction: f64,
+    path: &Path,
+) -> Result<Vec<crate::Collision>, UrdfError> {
+    let mut out = Vec::new();
+    for c in &l.collision {
+        let shape = match &c.geometry {
+            urdf_rs::Geometry::Box { size } => crate::Shape::Box {
+                half_extents: size.0.map(|s| s / 2.0),
+            },
+            urdf_rs::Geometry::Cylinder { radius, length } => crate::Shape::Cylinder {
+                radius: *radius,
+                half_height: length / 2.0,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => crate::Shape::Capsule {
+                radius: *radius,
+                half_height: length / 2.0,
+            },
+            urdf_rs::Geometry::Sphere { radius } => crate::Shape::Sphere { radius: *radius },
+            urdf_rs::Geometry::Mesh { .. } => continue,
+        };
+        // urdf-rs stands in a zero box for an empty <geometry/>: nothing to collide.
+        if shape
+            == (crate::Shape::Box {
+                half_extents: [0.0; 3],
+            })
+        {
+            continue;
+        }
+        shape
+            .validate(&format!("link '{}' <collision>", l.name))
+            .map_err(|e| UrdfError::Invalid {
+                path: path.to_path_buf(),
+                element: format!("link name=\"{}\"> <collision", l.name),
+                message: e.to_string(),
+            })?;
+        out.push(crate::Collision {
+            shape,
+            origin: Transform::from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0),
+            friction,
+        });
+    }
+    Ok(out)
+}
+
 fn read_links(
     urdf: &urdf_rs::Robot,
+    extras: &Extras,
     path: &Path,
     base_dir: &Path,
     warnings: &mut Vec<String>,
@@ -1205,6 +1300,12 @@ fn read_links(
                     .map(|c| c.rgba.0.map(|x| x as f32)),
             });
         }
+        let friction = extras
+            .friction
+            .get(&l.name)
+            .copied()
+            .unwrap_or(crate::DEFAULT_FRICTION);
+        let collisions = read_collisions(l, friction, path)?;
         let meshes = l
             .collision
             .iter()
@@ -1212,7 +1313,7 @@ fn read_links(
             .count();
         if meshes > 0 {
             warnings.push(format!(
-                "link '{}': {meshes} mesh collision geometr{} skipped (sacsim simulates no contacts; mass comes from <inertial>)",
+                "link '{}': {meshes} mesh collision geometr{} skipped (sacsim collides primitives only: box, cylinder, capsule, sphere; mass comes from <inertial>)",
                 l.name,
                 if meshes == 1 { "y" } else { "ies" }
             ));
@@ -1228,6 +1329,7 @@ fn read_links(
                 [i.ixz, i.iyz, i.izz],
             ],
             visuals,
+            collisions,
         });
     }
     Ok(links)

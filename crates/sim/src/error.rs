@@ -204,6 +204,30 @@ pub enum SimError {
         /// The engine in use.
         engine: crate::EngineKind,
     },
+    /// The engine simulates no contacts, and the simulation asks for them.
+    #[error("the {engine} engine simulates no contacts, and {what}: use engine = \"rapier\"")]
+    NoContacts {
+        /// The engine in use.
+        engine: crate::EngineKind,
+        /// What asks for contacts.
+        what: String,
+    },
+    /// A shape, mass, friction or pose of the surroundings is out of range.
+    #[error("{what}: {message}")]
+    BadShape {
+        /// The object or scenery, by name.
+        what: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+    /// No object of that index.
+    #[error("object {index}: the simulation has {count} object(s)")]
+    UnknownObject {
+        /// The index asked for.
+        index: usize,
+        /// How many objects there are.
+        count: usize,
+    },
     /// Simulation parameters out of range.
     #[error("simulation parameter {field} is {value}: expected {expected}")]
     BadParameter {

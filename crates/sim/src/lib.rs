@@ -36,8 +36,13 @@
 //! are reset by setting joint state on a world that is built once and warmed up by one step,
 //! so that every step of every episode is computed the same way.
 //!
-//! sacsim simulates no contacts: collision geometry is not turned into colliders, and mesh
-//! geometry is kept only as a path for rendering (with a warning).
+//! Contacts (rapier only): a link's URDF `<collision>` primitives (box, cylinder, capsule,
+//! sphere; friction from `<sacsim:friction value>` inside the `<link>`, else MuJoCo's 1) touch
+//! the free objects and static scenery of [`Surroundings`]
+//! ([`Simulation::with_surroundings`]); links of one robot touch each other only when the file
+//! asks (`<sacsim:self_collision/>` directly inside `<robot>`), and links joined by a joint
+//! never do. A simulation with empty surroundings and no self-collision builds no collider at
+//! all. Mesh collision geometry is kept only as a path for rendering (with a warning).
 #![warn(missing_docs)]
 
 mod description;
@@ -45,6 +50,7 @@ pub mod engine;
 mod error;
 mod math;
 mod simulation;
+mod surroundings;
 
 pub use description::{
     Geometry, JointInfo, JointKind, LinkInfo, MAX_MAGNITUDE, MIN_GEAR, RobotDescription, SoftLimit,
@@ -53,3 +59,7 @@ pub use description::{
 pub use engine::EngineKind;
 pub use error::{SimError, UrdfError};
 pub use simulation::{Engine, PositionServo, SimParameters, Simulation};
+pub use surroundings::{
+    BodyRef, Collision, Contact, DEFAULT_FRICTION, ObjectInfo, ObjectState, Shape, StaticInfo,
+    Surroundings,
+};

@@ -4,7 +4,10 @@
 use std::path::Path;
 
 use crate::engine::Backend;
-use crate::{EngineKind, RobotDescription, SimError, Transform, UrdfError};
+use crate::{
+    Contact, EngineKind, ObjectInfo, ObjectState, RobotDescription, SimError, Surroundings,
+    Transform, UrdfError,
+};
 
 /// The former name of [`EngineKind`].
 pub type Engine = EngineKind;
@@ -63,6 +66,7 @@ pub struct PositionServo {
 /// ```
 pub struct Simulation {
     description: RobotDescription,
+    surroundings: Surroundings,
     params: SimParameters,
     backend: Box<dyn Backend>,
     dof: usize,
@@ -90,6 +94,17 @@ impl Simulation {
     /// `qd = 0`, `time = 0`. Refused, naming the file, if the parameters are out of range or
     /// the engine cannot simulate the robot.
     pub fn new(description: RobotDescription, params: SimParameters) -> Result<Self, UrdfError> {
+        Self::with_surroundings(description, Surroundings::default(), params)
+    }
+
+    /// [`Self::new`], with free objects and static scenery around the robot for its collision
+    /// geometry to touch (rapier only: an engine without contacts refuses them, naming itself).
+    /// Objects start at their poses, at rest.
+    pub fn with_surroundings(
+        description: RobotDescription,
+        surroundings: Surroundings,
+        params: SimParameters,
+    ) -> Result<Self, UrdfError> {
         let refuse = |source: SimError| UrdfError::Simulation {
             path: description.path.clone(),
             source,
@@ -108,10 +123,15 @@ impl Simulation {
                 expected: "at least 1",
             }));
         }
-        let backend = params.engine.build(&description, &params).map_err(refuse)?;
+        surroundings.validate().map_err(refuse)?;
+        let backend = params
+            .engine
+            .build(&description, &surroundings, &params)
+            .map_err(refuse)?;
         Ok(Simulation {
             dof: backend.dof(),
             description,
+            surroundings,
             params,
             backend,
             time: 0.0,
@@ -186,6 +206,70 @@ impl Simulation {
         self.check("q", q)?;
         self.check("qd", qd)?;
         self.backend.set_state(q, qd);
+        Ok(())
+    }
+
+    /// The free objects around the robot, in the order [`Self::object_state`] numbers them.
+    pub fn objects(&self) -> &[ObjectInfo] {
+        &self.surroundings.objects
+    }
+
+    /// The surroundings this simulation was built with.
+    pub fn surroundings(&self) -> &Surroundings {
+        &self.surroundings
+    }
+
+    /// The pose and velocities of free object `index`.
+    pub fn object_state(&self, index: usize) -> Result<ObjectState, SimError> {
+        self.check_object(index)?;
+        Ok(self.backend.object_state(index))
+    }
+
+    /// Sets the pose (its quaternion normalized) and velocities of free object `index`.
+    pub fn set_object_state(&mut self, index: usize, state: &ObjectState) -> Result<(), SimError> {
+        self.check_object(index)?;
+        let values = state
+            .pose
+            .translation
+            .iter()
+            .chain(&state.pose.rotation)
+            .chain(&state.linvel)
+            .chain(&state.angvel);
+        for (i, &v) in values.enumerate() {
+            if !v.is_finite() {
+                return Err(SimError::NotFinite {
+                    what: "object state (position, quaternion, linear and angular velocity)",
+                    index: i,
+                    value: v,
+                });
+            }
+        }
+        let q = state.pose.rotation;
+        let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm < 1e-9 {
+            return Err(SimError::BadShape {
+                what: format!("object '{}'", self.surroundings.objects[index].name),
+                message: "its quaternion is zero: expected a rotation [x, y, z, w]".into(),
+            });
+        }
+        let mut s = *state;
+        s.pose.rotation = q.map(|x| x / norm);
+        self.backend.set_object_state(index, &s);
+        Ok(())
+    }
+
+    /// The contact points of the last step (empty when nothing touches).
+    pub fn contacts(&self) -> Vec<Contact> {
+        self.backend.contacts()
+    }
+
+    fn check_object(&self, index: usize) -> Result<(), SimError> {
+        if index >= self.surroundings.objects.len() {
+            return Err(SimError::UnknownObject {
+                index,
+                count: self.surroundings.objects.len(),
+            });
+        }
         Ok(())
     }
 

@@ -14,7 +14,9 @@
 pub(crate) mod chain;
 pub(crate) mod rapier;
 
-use crate::{PositionServo, SimError, SimParameters, Transform};
+use crate::{
+    Contact, ObjectState, PositionServo, SimError, SimParameters, Surroundings, Transform,
+};
 
 /// Which engine integrates a [`crate::Simulation`]: named once here, parsed once from options and
 /// files.
@@ -62,6 +64,14 @@ impl EngineKind {
         }
     }
 
+    /// Whether the engine simulates contacts (collision geometry, objects, scenery).
+    pub fn has_contacts(self) -> bool {
+        match self {
+            EngineKind::Rapier => true,
+            EngineKind::Chain => false,
+        }
+    }
+
     /// What this engine does with a position limit the robot file gives no soft limit for.
     pub fn undeclared_limit(self) -> &'static str {
         match self {
@@ -87,10 +97,30 @@ impl EngineKind {
     pub(crate) fn build(
         self,
         description: &crate::RobotDescription,
+        surroundings: &Surroundings,
         params: &SimParameters,
     ) -> Result<Box<dyn Backend>, SimError> {
+        if !self.has_contacts() {
+            let what = if !surroundings.is_empty() {
+                Some("the simulation has objects or scenery")
+            } else if description.self_collision {
+                Some("the robot file asks for <sacsim:self_collision/>")
+            } else {
+                None
+            };
+            if let Some(what) = what {
+                return Err(SimError::NoContacts {
+                    engine: self,
+                    what: what.into(),
+                });
+            }
+        }
         Ok(match self {
-            EngineKind::Rapier => Box::new(rapier::RapierBackend::new(description, params)),
+            EngineKind::Rapier => Box::new(rapier::RapierBackend::new(
+                description,
+                surroundings,
+                params,
+            )),
             EngineKind::Chain => Box::new(
                 chain::Chain::new(description, params.gravity)?
                     .with_steps(params.dt, params.substeps),
@@ -134,6 +164,21 @@ pub(crate) trait Backend: Send + Sync {
     ) -> Result<(), SimError>;
     /// Sets the servoed joints' targets (entries of other joints are ignored).
     fn set_position_targets(&mut self, targets: &[f64]);
+    /// The state of free object `index` (checked against the surroundings). An engine without
+    /// contacts has no objects, so this is never asked of it.
+    fn object_state(&self, _index: usize) -> ObjectState {
+        ObjectState {
+            pose: Transform::IDENTITY,
+            linvel: [0.0; 3],
+            angvel: [0.0; 3],
+        }
+    }
+    /// Sets the state of free object `index`.
+    fn set_object_state(&mut self, _index: usize, _state: &ObjectState) {}
+    /// The contact points of the last step.
+    fn contacts(&self) -> Vec<Contact> {
+        Vec::new()
+    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,10 @@
 //! The rapier backend: a URDF robot as one rapier multibody with a fixed base (f32), torques
 //! applied for exactly one step, rapier's hard limits and implicit PD joint motors, and
-//! sacsim's segmented soft limits on top ([`soft_limit`]).
+//! sacsim's segmented soft limits on top ([`soft_limit`]); contacts between the links'
+//! collision primitives, free objects and static scenery when there is something to touch
+//! ([`contacts`]).
 
+mod contacts;
 mod soft_limit;
 
 use rapier3d::prelude::*;
@@ -10,7 +13,8 @@ use std::path::Path;
 
 use crate::engine::{Backend, EngineKind};
 use crate::{
-    JointKind, PositionServo, RobotDescription, SimError, SimParameters, SoftLimit, Transform,
+    BodyRef, Contact, JointKind, ObjectState, PositionServo, RobotDescription, SimError,
+    SimParameters, SoftLimit, Surroundings, Transform,
 };
 
 /// Where a movable joint lives inside the rapier multibody.
@@ -40,7 +44,12 @@ struct DofSlot {
 pub(crate) struct RapierBackend {
     /// Kept to rebuild the world after a non-finite state.
     description: RobotDescription,
+    surroundings: Surroundings,
     params: SimParameters,
+    /// The rigid body of each free object.
+    object_bodies: Vec<RigidBodyHandle>,
+    /// What each collider belongs to (empty when nothing can touch).
+    owners: std::collections::HashMap<ColliderHandle, BodyRef>,
     world: PhysicsWorld,
     multibody: Option<MultibodyJointHandle>,
     slots: Vec<DofSlot>,
@@ -55,7 +64,11 @@ pub(crate) struct RapierBackend {
 impl RapierBackend {
     /// Builds the world of a validated description. The world takes one warm-up step
     /// (rapier's first step scales torques) and is then put back to `q = 0`, `qd = 0`.
-    pub(crate) fn new(description: &RobotDescription, params: &SimParameters) -> Self {
+    pub(crate) fn new(
+        description: &RobotDescription,
+        surroundings: &Surroundings,
+        params: &SimParameters,
+    ) -> Self {
         let options = UrdfLoaderOptions {
             create_colliders_from_collision_shapes: false,
             create_colliders_from_visual_shapes: false,
@@ -83,9 +96,15 @@ impl RapierBackend {
             &mut world.bodies,
             &mut world.colliders,
             &mut world.multibody_joints,
-            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+            if description.self_collision {
+                UrdfMultibodyOptions::empty()
+            } else {
+                UrdfMultibodyOptions::DISABLE_SELF_CONTACTS
+            },
         );
         let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        let (object_bodies, owners) =
+            contacts::insert_colliders(&mut world, description, surroundings, &link_bodies);
         for &h in &link_bodies {
             if let Some(rb) = world.bodies.get_mut(h) {
                 rb.recompute_mass_properties_from_colliders(&world.colliders);
@@ -173,7 +192,10 @@ impl RapierBackend {
         let has_soft_limits = slots.iter().any(|s| s.soft.is_some());
         let mut backend = RapierBackend {
             description: description.clone(),
+            surroundings: surroundings.clone(),
             params: *params,
+            object_bodies,
+            owners,
             world,
             multibody,
             slots,
@@ -185,6 +207,7 @@ impl RapierBackend {
         let zeros = vec![0.0; dof];
         backend.step(&zeros);
         backend.set_state(&zeros, &zeros);
+        backend.place_objects();
         backend
     }
 
@@ -206,7 +229,7 @@ impl RapierBackend {
     /// rapier keeps such bodies asleep) with a new one built from the same description and
     /// parameters, keeping every joint's motor (servo gains and targets).
     fn rebuild_world(&mut self) {
-        let mut fresh = RapierBackend::new(&self.description, &self.params);
+        let mut fresh = RapierBackend::new(&self.description, &self.surroundings, &self.params);
         if let (Some(old), Some(new)) = (self.multibody, fresh.multibody) {
             let motors: Vec<GenericJoint> = {
                 let (mb, _) = self
@@ -354,20 +377,19 @@ impl Backend for RapierBackend {
     }
 
     fn link_pose(&self, index: usize) -> Transform {
-        let p = self.world.bodies[self.link_bodies[index]].position();
-        Transform {
-            translation: [
-                p.translation.x as f64,
-                p.translation.y as f64,
-                p.translation.z as f64,
-            ],
-            rotation: [
-                p.rotation.x as f64,
-                p.rotation.y as f64,
-                p.rotation.z as f64,
-                p.rotation.w as f64,
-            ],
-        }
+        contacts::from_pose(self.world.bodies[self.link_bodies[index]].position())
+    }
+
+    fn object_state(&self, index: usize) -> ObjectState {
+        self.object_state_of(index)
+    }
+
+    fn set_object_state(&mut self, index: usize, state: &ObjectState) {
+        self.set_object_state_of(index, state);
+    }
+
+    fn contacts(&self) -> Vec<Contact> {
+        self.contact_points()
     }
 
     fn mechanical_energy(&self) -> f64 {

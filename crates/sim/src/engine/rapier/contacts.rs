@@ -1,0 +1,196 @@
+//! Contacts on the rapier backend: colliders for the links' collision primitives (massless: a
+//! link's mass is its `<inertial>`), free objects as dynamic bodies, static scenery as parentless
+//! colliders, and the state and contact points read back. Nothing is built when nothing can
+//! touch, so a robot alone steps exactly as it did without contacts.
+
+use std::collections::HashMap;
+
+use rapier3d::prelude::*;
+
+use super::RapierBackend;
+use crate::{BodyRef, Contact, ObjectState, RobotDescription, Shape, Surroundings, Transform};
+
+/// A rapier pose from a sacsim transform.
+pub(super) fn to_pose(t: &Transform) -> Pose {
+    let [x, y, z] = t.translation.map(|v| v as Real);
+    let [qx, qy, qz, qw] = t.rotation.map(|v| v as Real);
+    Pose::from_parts(
+        Vector::new(x, y, z),
+        Rotation::from_xyzw(qx, qy, qz, qw).normalize(),
+    )
+}
+
+/// A sacsim transform from a rapier pose.
+pub(super) fn from_pose(p: &Pose) -> Transform {
+    Transform {
+        translation: [
+            p.translation.x as f64,
+            p.translation.y as f64,
+            p.translation.z as f64,
+        ],
+        rotation: [
+            p.rotation.x as f64,
+            p.rotation.y as f64,
+            p.rotation.z as f64,
+            p.rotation.w as f64,
+        ],
+    }
+}
+
+fn vec3(v: Vector) -> [f64; 3] {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+/// A collider of `shape` at `pose` in its parent's frame, with `friction` combined with the
+/// other shape's by the larger of the two (MuJoCo's rule) and no restitution.
+fn collider(shape: &Shape, pose: &Transform, friction: f64) -> ColliderBuilder {
+    let pose = to_pose(pose);
+    let (builder, local) = match *shape {
+        Shape::Box { half_extents: h } => (
+            ColliderBuilder::cuboid(h[0] as Real, h[1] as Real, h[2] as Real),
+            Pose::IDENTITY,
+        ),
+        Shape::Sphere { radius } => (ColliderBuilder::ball(radius as Real), Pose::IDENTITY),
+        // rapier's cylinder runs along y: turned a quarter about x to run along z.
+        Shape::Cylinder {
+            radius,
+            half_height,
+        } => (
+            ColliderBuilder::cylinder(half_height as Real, radius as Real),
+            Pose::from_parts(
+                Vector::ZERO,
+                Rotation::from_axis_angle(Vector::X, std::f32::consts::FRAC_PI_2),
+            ),
+        ),
+        Shape::Capsule {
+            radius,
+            half_height,
+        } => (
+            ColliderBuilder::capsule_z(half_height as Real, radius as Real),
+            Pose::IDENTITY,
+        ),
+        Shape::Plane => (
+            ColliderBuilder::new(SharedShape::halfspace(Vector::Z)),
+            Pose::IDENTITY,
+        ),
+    };
+    builder
+        .position(pose * local)
+        .friction(friction as Real)
+        .friction_combine_rule(CoefficientCombineRule::Max)
+        .restitution(0.0)
+}
+
+/// Inserts the colliders of the links, the objects and the scenery when there is something to
+/// touch (surroundings, or a robot that collides with itself); returns the objects' bodies and
+/// what each collider belongs to.
+pub(super) fn insert_colliders(
+    world: &mut PhysicsWorld,
+    description: &RobotDescription,
+    surroundings: &Surroundings,
+    link_bodies: &[RigidBodyHandle],
+) -> (Vec<RigidBodyHandle>, HashMap<ColliderHandle, BodyRef>) {
+    let mut owners = HashMap::new();
+    let mut objects = Vec::new();
+    if surroundings.is_empty() && !description.self_collision {
+        return (objects, owners);
+    }
+    for (i, (link, &body)) in description.links.iter().zip(link_bodies).enumerate() {
+        for c in &link.collisions {
+            let h = world.colliders.insert_with_parent(
+                collider(&c.shape, &c.origin, c.friction).density(0.0),
+                body,
+                &mut world.bodies,
+            );
+            owners.insert(h, BodyRef::Link(i));
+        }
+    }
+    for (i, o) in surroundings.objects.iter().enumerate() {
+        let body = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(to_pose(&o.pose))
+                .can_sleep(false),
+        );
+        let h = world.colliders.insert_with_parent(
+            collider(&o.shape, &Transform::IDENTITY, o.friction).mass(o.mass as Real),
+            body,
+            &mut world.bodies,
+        );
+        owners.insert(h, BodyRef::Object(i));
+        objects.push(body);
+    }
+    for (i, s) in surroundings.statics.iter().enumerate() {
+        let h = world
+            .colliders
+            .insert(collider(&s.shape, &s.pose, s.friction));
+        owners.insert(h, BodyRef::Static(i));
+    }
+    (objects, owners)
+}
+
+impl RapierBackend {
+    /// Puts every object back at its initial pose, at rest.
+    pub(super) fn place_objects(&mut self) {
+        for i in 0..self.object_bodies.len() {
+            let state = ObjectState {
+                pose: self.surroundings.objects[i].pose,
+                linvel: [0.0; 3],
+                angvel: [0.0; 3],
+            };
+            self.set_object_state_of(i, &state);
+        }
+    }
+
+    pub(super) fn object_state_of(&self, index: usize) -> ObjectState {
+        let rb = &self.world.bodies[self.object_bodies[index]];
+        ObjectState {
+            pose: from_pose(rb.position()),
+            linvel: vec3(rb.linvel()),
+            angvel: vec3(rb.angvel()),
+        }
+    }
+
+    pub(super) fn set_object_state_of(&mut self, index: usize, state: &ObjectState) {
+        let rb = &mut self.world.bodies[self.object_bodies[index]];
+        rb.set_position(to_pose(&state.pose), true);
+        let [x, y, z] = state.linvel.map(|v| v as Real);
+        rb.set_linvel(Vector::new(x, y, z), true);
+        let [x, y, z] = state.angvel.map(|v| v as Real);
+        rb.set_angvel(Vector::new(x, y, z), true);
+        rb.reset_forces(false);
+        rb.reset_torques(false);
+    }
+
+    /// Every contact point with a non-positive distance (touching or overlapping) after the
+    /// last step.
+    pub(super) fn contact_points(&self) -> Vec<Contact> {
+        let mut out = Vec::new();
+        if self.owners.is_empty() {
+            return out;
+        }
+        for pair in self.world.contact_pairs() {
+            let (Some(&a), Some(&b)) = (
+                self.owners.get(&pair.collider1),
+                self.owners.get(&pair.collider2),
+            ) else {
+                continue;
+            };
+            let pose1 = self.world.colliders[pair.collider1].position();
+            for m in pair.manifolds() {
+                let normal = vec3(m.data.normal);
+                for p in &m.points {
+                    if p.dist > 0.0 {
+                        continue;
+                    }
+                    out.push(Contact {
+                        bodies: [a, b],
+                        point: vec3(pose1 * p.local_p1),
+                        normal,
+                        depth: -p.dist as f64,
+                    });
+                }
+            }
+        }
+        out
+    }
+}

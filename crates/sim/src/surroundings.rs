@@ -1,0 +1,241 @@
+//! What a robot can touch, engine-neutral: collision shapes (on links, from the robot file),
+//! free objects (a puck, a cube) and static scenery (a table, a ground plane), with the state
+//! of every object and the contacts of a step.
+
+use crate::{SimError, Transform};
+
+/// A collision shape in its own frame. Cylinders and capsules run along z, as URDF's do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// A box with these half extents (m).
+    Box {
+        /// Half extents along x, y, z (m).
+        half_extents: [f64; 3],
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A cylinder along z.
+    Cylinder {
+        /// Radius (m).
+        radius: f64,
+        /// Half its height (m).
+        half_height: f64,
+    },
+    /// A capsule along z: a cylinder of `half_height` capped by two half spheres.
+    Capsule {
+        /// Radius (m).
+        radius: f64,
+        /// Half the length of its cylindrical part (m).
+        half_height: f64,
+    },
+    /// The half space `z <= 0` of its frame (static scenery only): a ground plane.
+    Plane,
+}
+
+impl Shape {
+    /// Checks every dimension: finite and positive, at most 1e6 m.
+    pub fn validate(&self, what: &str) -> Result<(), SimError> {
+        let dims: Vec<(&'static str, f64)> = match *self {
+            Shape::Box { half_extents: h } => vec![
+                ("half extent x", h[0]),
+                ("half extent y", h[1]),
+                ("half extent z", h[2]),
+            ],
+            Shape::Sphere { radius } => vec![("radius", radius)],
+            Shape::Cylinder {
+                radius,
+                half_height,
+            }
+            | Shape::Capsule {
+                radius,
+                half_height,
+            } => vec![("radius", radius), ("half height", half_height)],
+            Shape::Plane => Vec::new(),
+        };
+        for (name, v) in dims {
+            if !(v.is_finite() && v > 0.0 && v <= 1e6) {
+                return Err(SimError::BadShape {
+                    what: what.to_string(),
+                    message: format!("its {name} is {v}: expected a length in (0, 1e6] m"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The volume (m^3); infinite for a plane.
+    pub fn volume(&self) -> f64 {
+        use std::f64::consts::PI;
+        match *self {
+            Shape::Box { half_extents: h } => 8.0 * h[0] * h[1] * h[2],
+            Shape::Sphere { radius: r } => 4.0 / 3.0 * PI * r * r * r,
+            Shape::Cylinder {
+                radius: r,
+                half_height: h,
+            } => PI * r * r * 2.0 * h,
+            Shape::Capsule {
+                radius: r,
+                half_height: h,
+            } => PI * r * r * 2.0 * h + 4.0 / 3.0 * PI * r * r * r,
+            Shape::Plane => f64::INFINITY,
+        }
+    }
+}
+
+/// MuJoCo's default sliding friction, for geometry whose file gives none.
+pub const DEFAULT_FRICTION: f64 = 1.0;
+
+/// One collision shape of a link, from the robot file (URDF `<collision>`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Collision {
+    /// The shape.
+    pub shape: Shape,
+    /// Its pose in the link frame.
+    pub origin: Transform,
+    /// Sliding friction coefficient (`<sacsim:friction value>` of the link, else
+    /// [`DEFAULT_FRICTION`]). Two touching shapes use the larger of their two, as MuJoCo does.
+    pub friction: f64,
+}
+
+/// A free rigid body that is not the robot: six degrees of freedom, uniform density.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectInfo {
+    /// Its name.
+    pub name: String,
+    /// Its shape (not a plane).
+    pub shape: Shape,
+    /// Mass (kg), > 0; the inertia is the shape's at uniform density.
+    pub mass: f64,
+    /// Sliding friction coefficient, >= 0.
+    pub friction: f64,
+    /// Its pose when the simulation is built.
+    pub pose: Transform,
+}
+
+/// Static scenery: geometry fixed in the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StaticInfo {
+    /// Its name.
+    pub name: String,
+    /// Its shape.
+    pub shape: Shape,
+    /// Sliding friction coefficient, >= 0.
+    pub friction: f64,
+    /// Its pose in the world.
+    pub pose: Transform,
+}
+
+/// Everything around the robot: free objects and static scenery. Empty by default, and then a
+/// simulation builds no collision geometry at all (nothing can touch, so nothing is computed).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Surroundings {
+    /// Free bodies, numbered in this order by [`crate::Simulation::object_state`].
+    pub objects: Vec<ObjectInfo>,
+    /// Static scenery.
+    pub statics: Vec<StaticInfo>,
+}
+
+impl Surroundings {
+    /// Whether there is nothing around the robot.
+    pub fn is_empty(&self) -> bool {
+        self.objects.is_empty() && self.statics.is_empty()
+    }
+
+    /// Checks every shape, mass, friction and pose, naming the object.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for o in &self.objects {
+            let what = format!("object '{}'", o.name);
+            if o.shape == Shape::Plane {
+                return Err(SimError::BadShape {
+                    what,
+                    message: "a plane cannot move: make it static scenery".into(),
+                });
+            }
+            o.shape.validate(&what)?;
+            if !(o.mass.is_finite() && o.mass > 0.0 && o.mass <= 1e9) {
+                return Err(SimError::BadShape {
+                    what,
+                    message: format!("its mass is {}: expected (0, 1e9] kg", o.mass),
+                });
+            }
+            check_friction(&what, o.friction)?;
+            check_pose(&what, &o.pose)?;
+        }
+        for s in &self.statics {
+            let what = format!("static '{}'", s.name);
+            s.shape.validate(&what)?;
+            check_friction(&what, s.friction)?;
+            check_pose(&what, &s.pose)?;
+        }
+        Ok(())
+    }
+}
+
+fn check_friction(what: &str, friction: f64) -> Result<(), SimError> {
+    if !(friction.is_finite() && (0.0..=100.0).contains(&friction)) {
+        return Err(SimError::BadShape {
+            what: what.to_string(),
+            message: format!("its friction is {friction}: expected a coefficient in [0, 100]"),
+        });
+    }
+    Ok(())
+}
+
+fn check_pose(what: &str, pose: &Transform) -> Result<(), SimError> {
+    let q = pose.rotation;
+    let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if !(pose
+        .translation
+        .iter()
+        .all(|x| x.is_finite() && x.abs() <= 1e6)
+        && q.iter().all(|x| x.is_finite())
+        && (norm - 1.0).abs() < 1e-6)
+    {
+        return Err(SimError::BadShape {
+            what: what.to_string(),
+            message: format!(
+                "its pose {:?} {:?}: expected a finite position within 1e6 m and a unit quaternion [x, y, z, w]",
+                pose.translation, pose.rotation
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The state of a free object: pose and velocities in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectState {
+    /// Pose in the world (its centre of mass is its frame's origin).
+    pub pose: Transform,
+    /// Linear velocity (m/s).
+    pub linvel: [f64; 3],
+    /// Angular velocity (rad/s).
+    pub angvel: [f64; 3],
+}
+
+/// Which body a contact touches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyRef {
+    /// A link of the robot (file order).
+    Link(usize),
+    /// A free object ([`Surroundings::objects`] order).
+    Object(usize),
+    /// Static scenery ([`Surroundings::statics`] order).
+    Static(usize),
+}
+
+/// One contact point after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// The two bodies.
+    pub bodies: [BodyRef; 2],
+    /// The contact point on the first body, in the world (m).
+    pub point: [f64; 3],
+    /// The contact normal, from the first body towards the second, in the world.
+    pub normal: [f64; 3],
+    /// Penetration depth (m, positive when the shapes overlap).
+    pub depth: f64,
+}
