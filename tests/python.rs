@@ -29,6 +29,7 @@ const PYTHON_DEPS: &[&str] = &[
     "psycopg2-binary==2.9.13",
     "pandas==3.1.2",
     "matplotlib==3.11.2",
+    "mujoco==4.1.0",
 ];
 
 fn step(cmd: &mut Command, what: &str) {

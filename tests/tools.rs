@@ -224,15 +224,28 @@ fn bench_commands_print_json_lines() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     // Every registered env: one single-env row and 4 batch sizes x 2 thread counts.
-    let ids = ["pendulum", "reacher", "reach-arm7", "reach-planar3"];
+    let ids: Vec<String> = sacsim_envs::registrations()
+        .iter()
+        .map(|r| r.id.clone())
+        .collect();
+    assert_eq!(
+        ids,
+        [
+            "pendulum",
+            "reacher",
+            "pusher",
+            "reach-arm7",
+            "reach-planar3"
+        ]
+    );
     assert_eq!(rows.len(), ids.len() * (1 + 4 * 2));
     for r in &rows {
         for k in ["env", "num_envs", "threads", "steps_per_sec"] {
             assert!(r.get(k).is_some(), "{k} missing from {r}");
         }
     }
-    for id in ids {
-        assert_eq!(rows.iter().filter(|r| r["env"] == id).count(), 9, "{id}");
+    for id in &ids {
+        assert_eq!(rows.iter().filter(|r| r["env"] == *id).count(), 9, "{id}");
     }
     // One env by id, with a parameter.
     let out = ok(

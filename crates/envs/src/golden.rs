@@ -41,6 +41,10 @@ pub const REACHER_V5_MUJOCO_CASES: &str = include_str!("../tests/data/reacher_v5
 /// The Pendulum-v1 trajectories recorded from Gymnasium, as JSON ([`PendulumFile`]).
 pub const PENDULUM_V1_CASES: &str = include_str!("../tests/data/pendulum_v1.json");
 
+/// The 24 cases recorded from Gymnasium 1.4.0's Pusher-v5 on MuJoCo 4.1.0: 12 whose arm never
+/// touches the object, 12 from a scripted controller that pushes it 3-10 cm.
+pub const PUSHER_V5_MUJOCO_CASES: &str = include_str!("../tests/data/pusher_v5_mujoco.json");
+
 /// A file of Reacher cases.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ReacherFile {
@@ -362,3 +366,69 @@ pub(crate) const REACHER_REFERENCE: Reference = Reference {
         ))
     },
 };
+
+/// The Pusher's reference: Gymnasium's Pusher-v5 on MuJoCo, approximated on rapier. The tracked
+/// point is `tips_arm`; the detail is the object's final position error as a fraction of the
+/// distance the reference moved it (10 mm floor); the hard group is the cases that push.
+pub(crate) const PUSHER_REFERENCE: Reference = Reference {
+    source: "the 24 built-in MuJoCo Pusher-v5 cases",
+    cases: PUSHER_V5_MUJOCO_CASES,
+    rollout: |text, params, note| {
+        let (options, _) = crate::pusher::bind_params(params)?;
+        let label = pusher_label(options);
+        let file: crate::PusherFile =
+            serde_json::from_str(text).map_err(|e| bad_cases(e, "Pusher"))?;
+        let cases = file
+            .cases
+            .iter()
+            .enumerate()
+            .map(|(i, c)| crate::rollout_pusher(c, options).map_err(|e| case_error(i, e)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let out = crate::PusherFile {
+            source: format!("sacsim {} Pusher ({label})", env!("CARGO_PKG_VERSION")),
+            note: note.to_string(),
+            cases,
+        };
+        Ok((to_json(&out)?, label))
+    },
+    fidelity: Some(|text, params, soft_limit| {
+        if soft_limit.is_some() {
+            return Err(EnvError::BadOption(
+                "--solref: the pusher has no calibrated soft limit to replace".into(),
+            ));
+        }
+        let (options, _) = crate::pusher::bind_params(params)?;
+        let file: crate::PusherFile =
+            serde_json::from_str(text).map_err(|e| bad_cases(e, "Pusher"))?;
+        let rows = file
+            .cases
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let f = crate::pusher_fidelity(c, options).map_err(|e| case_error(i, e))?;
+                Ok(CaseFidelity {
+                    mean_error: f.mean_tip_error,
+                    max_error: f.max_tip_error,
+                    episode_return: f.episode_return,
+                    reference_return: f.reference_return,
+                    detail: f.object_error / f.object_moved.max(PUSHER_OBJECT_FLOOR),
+                    hard: f.pushes,
+                })
+            })
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        Ok((rows, pusher_label(options)))
+    }),
+    detail: "object error / moved",
+    groups: ["clear", "pushing"],
+    sweep: |_| Ok(vec![1, 2, 4, 8, 16]),
+};
+
+/// The floor of the distance an object error is divided by (m).
+pub const PUSHER_OBJECT_FLOOR: f64 = 0.01;
+
+fn pusher_label(options: crate::PusherOptions) -> String {
+    format!(
+        "rapier, {} substeps per 0.01 s physics step, 5 physics steps per env step",
+        options.substeps
+    )
+}

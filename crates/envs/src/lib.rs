@@ -24,6 +24,7 @@ mod env;
 pub mod golden;
 mod pendulum;
 mod pool;
+mod pusher;
 mod reach;
 mod reacher;
 mod record;
@@ -40,6 +41,7 @@ pub use env::{
 };
 pub use pendulum::*;
 pub use pool::{MAX_THREADS, WorkerPool};
+pub use pusher::*;
 pub use reach::{
     ControlKind, REACH_DEFAULT_SUCCESS_THRESHOLD, Reach, ReachSpec, embedded_asset,
     embedded_env_files, load_spec_file, load_spec_text, parse_spec,

@@ -300,8 +300,11 @@ impl Registration {
 }
 
 /// The native environments: one line each.
-const BUILTIN: &[fn() -> Registration] =
-    &[crate::pendulum::registration, crate::reacher::registration];
+const BUILTIN: &[fn() -> Registration] = &[
+    crate::pendulum::registration,
+    crate::reacher::registration,
+    crate::pusher::registration,
+];
 
 static REGISTRY: LazyLock<RwLock<Vec<Registration>>> = LazyLock::new(|| {
     let mut all: Vec<Registration> = BUILTIN.iter().map(|r| r()).collect();

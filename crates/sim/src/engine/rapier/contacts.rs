@@ -161,8 +161,8 @@ impl RapierBackend {
         rb.reset_torques(false);
     }
 
-    /// Every contact point with a non-positive distance (touching or overlapping) after the
-    /// last step.
+    /// Every contact point of the last step's manifolds: touching or overlapping, or apart by
+    /// less than rapier's prediction distance (a negative depth).
     pub(super) fn contact_points(&self) -> Vec<Contact> {
         let mut out = Vec::new();
         if self.owners.is_empty() {
@@ -179,9 +179,6 @@ impl RapierBackend {
             for m in pair.manifolds() {
                 let normal = vec3(m.data.normal);
                 for p in &m.points {
-                    if p.dist > 0.0 {
-                        continue;
-                    }
                     out.push(Contact {
                         bodies: [a, b],
                         point: vec3(pose1 * p.local_p1),

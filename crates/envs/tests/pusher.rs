@@ -1,0 +1,198 @@
+//! Pusher-v5's interface exactly (spaces, observation layout, reward terms after the step, the
+//! control cost on the raw action with the torque clipped, resets, truncation), and its replay
+//! of the 24 recorded MuJoCo cases: everything the task computes from the state matches the
+//! reference to rounding, and the dynamics stay within the figures `bench fidelity` reports.
+
+use sacsim_envs::{
+    Env, EnvParams, PUSHER_RESET_MIN_DISTANCE, PUSHER_SLIDE_ORIGIN, Pusher, PusherFile,
+    PusherOptions, make, pusher_fidelity, rollout_pusher,
+};
+
+fn cases() -> PusherFile {
+    serde_json::from_str(sacsim_envs::golden::PUSHER_V5_MUJOCO_CASES).unwrap()
+}
+
+#[test]
+fn the_registered_env_has_pusher_v5s_spaces_and_episode() {
+    for id in ["pusher", "Pusher-v5"] {
+        let mut env = make(id, &EnvParams::new()).unwrap();
+        assert_eq!(env.observation_space().dim(), 23);
+        assert_eq!(env.action_space().dim(), 7);
+        assert!(env.action_space().low.iter().all(|&l| l == -2.0));
+        assert!(env.action_space().high.iter().all(|&h| h == 2.0));
+        assert_eq!(
+            env.reward_terms(),
+            &["reward_near", "reward_dist", "reward_ctrl"]
+        );
+        env.reset(Some(3)).unwrap();
+        for i in 0..100 {
+            let t = env.step(&[0.1; 7]).unwrap();
+            assert!(!t.info.terminated);
+            assert_eq!(t.info.truncated, i == 99, "step {i}");
+        }
+    }
+    let e = make(
+        "pusher",
+        &[("engine".to_string(), toml::Value::from("chain"))].into(),
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("engine"), "{e}");
+}
+
+/// Every reset: the arm at zero with speeds in U(-0.005, 0.005), the object's slides in their
+/// boxes and farther than 0.17 from the goal, the goal and the slides at rest.
+#[test]
+fn resets_draw_as_pusher_v5_draws() {
+    let mut env = Pusher::new(PusherOptions::default()).unwrap();
+    let mut obs = vec![0.0; 23];
+    let mut nearest: f64 = 1.0;
+    for seed in 0..300 {
+        env.reset_into(Some(seed), &mut obs).unwrap();
+        let (q, qd) = (env.qpos(), env.qvel());
+        assert!(q[..7].iter().all(|&v| v == 0.0), "{q:?}");
+        assert!(qd[..7].iter().all(|v| v.abs() <= 0.005), "{qd:?}");
+        assert!(qd[..7].iter().any(|&v| v != 0.0));
+        assert!(
+            (-0.3..=0.0).contains(&q[7]) && (-0.2..=0.2).contains(&q[8]),
+            "{q:?}"
+        );
+        assert_eq!((q[9], q[10]), (0.0, 0.0));
+        assert!(qd[7..].iter().all(|&v| v == 0.0));
+        let d = q[7].hypot(q[8]);
+        assert!(d > PUSHER_RESET_MIN_DISTANCE, "{d}");
+        nearest = nearest.min(d);
+        // The object's frame sits at the slides' origin plus the slides.
+        let o = env.object();
+        assert!((o[0] - PUSHER_SLIDE_ORIGIN[0] - q[8]).abs() < 1e-6);
+        assert!((o[1] - PUSHER_SLIDE_ORIGIN[1] - q[7]).abs() < 1e-6);
+        assert_eq!(&obs[..7], &q[..7]);
+        assert_eq!(&obs[7..14], &qd[..7]);
+    }
+    assert!(
+        nearest < 0.2,
+        "the redraw threshold is never approached: {nearest}"
+    );
+}
+
+/// The observation's layout, the reward terms computed after the step, the control cost on the
+/// action as given, and the torque clipped to [-2, 2] as `ctrlrange` clips it.
+#[test]
+fn observations_and_rewards_are_laid_out_as_pusher_v5s() {
+    let mut env = Pusher::new(PusherOptions::default()).unwrap();
+    let mut obs = vec![0.0; 23];
+    let mut terms = vec![0.0; 3];
+    env.reset_into(Some(1), &mut obs).unwrap();
+    let action = [2.0, -1.5, 0.5, 1.0, -0.25, 0.75, -2.0];
+    let info = env.step_into(&action, &mut obs, &mut terms).unwrap();
+    let (q, qd) = (env.qpos(), env.qvel());
+    assert_eq!(&obs[..7], &q[..7]);
+    assert_eq!(&obs[7..14], &qd[..7]);
+    assert_eq!(&obs[14..17], &env.tips_arm());
+    assert_eq!(&obs[17..20], &env.object());
+    assert_eq!(&obs[20..23], &env.goal());
+    let norm = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    };
+    assert_eq!(terms[0], -0.5 * norm(&obs[17..20], &obs[14..17]));
+    assert_eq!(terms[1], -norm(&obs[17..20], &obs[20..23]));
+    let ctrl = -0.1 * action.iter().map(|a| a * a).sum::<f64>();
+    assert!((terms[2] - ctrl).abs() < 1e-15);
+    assert_eq!(info.reward, terms[0] + terms[1] + terms[2]);
+    assert_eq!(info.success, None);
+
+    // Doubled beyond the range, the torques are the same; the control cost is not.
+    let mut a = Pusher::new(PusherOptions::default()).unwrap();
+    let mut b = Pusher::new(PusherOptions::default()).unwrap();
+    a.reset_into(Some(2), &mut obs).unwrap();
+    b.reset_into(Some(2), &mut obs).unwrap();
+    let ta = a.step_unchecked(&[2.0; 7]).unwrap();
+    let tb = b.step_unchecked(&[4.0; 7]).unwrap();
+    assert_eq!(a.qpos(), b.qpos());
+    assert_eq!(ta[..2], tb[..2]);
+    assert!((tb[2] - 4.0 * ta[2]).abs() < 1e-12);
+}
+
+/// The built-in cases replay with every quantity the task computes from the state matching the
+/// reference: the goal never moves, an untouched object stays where it started, the control
+/// cost is the reference's on every step; and the returns of the contact-free cases stay
+/// within 0.5% of MuJoCo's.
+#[test]
+fn the_recorded_cases_replay_against_mujoco() {
+    let file = cases();
+    assert_eq!(file.cases.len(), 24);
+    for (i, case) in file.cases.iter().enumerate() {
+        let ours = rollout_pusher(case, PusherOptions::default()).unwrap();
+        assert_eq!(ours.steps.len(), 100, "case {i}");
+        let pushes = case.steps.iter().any(|s| s.contact);
+        for (k, (a, b)) in ours.steps.iter().zip(&case.steps).enumerate() {
+            // The reference squares and sums its float32 action in float32.
+            assert!(
+                (a.reward_ctrl - b.reward_ctrl).abs() <= 1e-6 * b.reward_ctrl.abs().max(1e-3),
+                "case {i} step {k}: {} {}",
+                a.reward_ctrl,
+                b.reward_ctrl
+            );
+            for (x, y) in a.goal.iter().zip(&b.goal) {
+                assert!(
+                    (x - y).abs() < 1e-6,
+                    "case {i} step {k}: goal {:?} {:?}",
+                    a.goal,
+                    b.goal
+                );
+            }
+            if !pushes && !a.contact {
+                for (x, y) in a.object.iter().zip(&b.object) {
+                    assert!((x - y).abs() < 1e-6, "case {i} step {k}: object moved");
+                }
+            }
+            assert!(a.obs.iter().all(|v| v.is_finite()));
+        }
+        let f = pusher_fidelity(case, PusherOptions::default()).unwrap();
+        assert_eq!(f.pushes, pushes);
+        if !pushes {
+            let e = (f.episode_return - f.reference_return).abs() / f.reference_return.abs();
+            assert!(e < 0.005, "case {i}: return error {e}");
+        } else {
+            assert!(
+                f.object_moved > 0.02,
+                "case {i}: the reference pushed {}",
+                f.object_moved
+            );
+        }
+    }
+}
+
+/// A snapshot restores the state and the random stream: the next episodes are the same.
+#[test]
+fn a_snapshot_restores_state_and_resets() {
+    let mut env = Pusher::new(PusherOptions::default()).unwrap();
+    let mut obs = vec![0.0; 23];
+    let mut terms = vec![0.0; 3];
+    env.reset_into(Some(7), &mut obs).unwrap();
+    for _ in 0..10 {
+        env.step_into(&[0.5; 7], &mut obs, &mut terms).unwrap();
+    }
+    let snap = env.snapshot();
+    let run = |env: &mut Pusher| {
+        let mut obs = vec![0.0; 23];
+        let mut terms = vec![0.0; 3];
+        let mut out = Vec::new();
+        for _ in 0..5 {
+            env.step_into(&[-0.5; 7], &mut obs, &mut terms).unwrap();
+            out.extend(obs.iter().map(|v| v.to_bits()));
+        }
+        env.reset_into(None, &mut obs).unwrap();
+        out.extend(obs.iter().map(|v| v.to_bits()));
+        out
+    };
+    let first = run(&mut env);
+    let mut other = Pusher::new(PusherOptions::default()).unwrap();
+    other.restore(&snap).unwrap();
+    assert_eq!(run(&mut other), first);
+}
