@@ -269,6 +269,8 @@ fn bench_commands_print_json_lines() {
         &[
             "bench",
             "fidelity",
+            "--env",
+            "reacher",
             "--substeps",
             "6",
             "--repeats",
@@ -294,6 +296,33 @@ fn bench_commands_print_json_lines() {
     let clear = summary["clear_worst_mean_mm"].as_f64().unwrap();
     assert!(clear > 0.0 && clear < 5.0, "{summary}");
     assert!(summary["us_per_env_step"].as_f64().unwrap() > 0.0);
+    // The Pusher's: its clear and pushing groups.
+    let out = ok(
+        tmp.path(),
+        &[
+            "bench",
+            "fidelity",
+            "--env",
+            "pusher",
+            "--substeps",
+            "1",
+            "--repeats",
+            "1",
+            "--json",
+        ],
+    );
+    let rows: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 25);
+    assert!(rows.iter().all(|r| r["env"] == "pusher"));
+    let pushing = rows[..24]
+        .iter()
+        .filter(|r| r["pushing"].as_bool().unwrap())
+        .count();
+    assert_eq!(pushing, 12);
+    assert_eq!(rows[24]["pushing_cases"].as_u64(), Some(12));
     let e = fails(tmp.path(), &["bench", "fidelity", "--cases", "nope.json"]);
     assert!(e.contains("nope.json"), "{e}");
 }
