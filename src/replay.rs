@@ -213,6 +213,12 @@ fn log_scene(
     for m in &scene.markers {
         let path = format!("world/task/{}", m.name);
         match m.shape {
+            MarkerShape::Points(ref points) => rec.log(
+                path.as_str(),
+                &rerun::Points3D::new(points.iter().map(|&p| pos(p)))
+                    .with_radii([m.radius])
+                    .with_colors([rgba(m.rgba)]),
+            )?,
             MarkerShape::Point(p) => {
                 rec.log(
                     path.as_str(),

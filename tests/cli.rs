@@ -181,6 +181,47 @@ fn reacher_replay_shows_the_arm() {
 }
 
 #[test]
+fn pusher_replay_shows_the_arm_the_object_the_goal_the_table_and_the_contacts() {
+    let tmp = TempDir::new("pusher");
+    train_tiny(
+        tmp.path(),
+        "push",
+        &[
+            "--env",
+            "pusher",
+            "--steps",
+            "300",
+            "--set",
+            "eval_interval=0",
+        ],
+    );
+    ok(tmp.path(), &["replay", "push", "--episodes", "1"]);
+    let rrd = tmp.path().join("push/replay.rrd");
+    let rerun = rerun_cli();
+    rrd_verify(&rerun, &rrd);
+    let text = rrd_print(&rerun, &rrd);
+    for entity in [
+        "/world/robot/r_shoulder_pan_link/visual_4",
+        "/world/robot/r_wrist_roll_link/visual_2",
+        "/world/robot/object/visual_0",
+        "/world/robot/goal/visual_0",
+        "/world/task/table_n",
+        "/world/task/object",
+        "/world/task/goal",
+        "/world/task/contacts",
+        "/plots/reward/reward_near",
+        "/plots/reward/reward_dist",
+        "/plots/reward/reward_ctrl",
+        "/plots/task/contact",
+    ] {
+        assert!(
+            text.contains(entity),
+            "{entity} missing from rrd print:\n{text}"
+        );
+    }
+}
+
+#[test]
 fn existing_run_folder_is_refused_and_untouched() {
     let tmp = TempDir::new("refuse");
     train_tiny(tmp.path(), "run", &["--steps", "300"]);

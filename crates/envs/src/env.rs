@@ -89,12 +89,14 @@ pub struct Marker {
 }
 
 /// A marker's geometry.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum MarkerShape {
     /// A point.
     Point([f64; 3]),
     /// A line segment.
     Segment([f64; 3], [f64; 3]),
+    /// Any number of points, none included (contact points while bodies touch).
+    Points(Vec<[f64; 3]>),
 }
 
 /// Everything needed to put an environment back exactly where it was: its physical state, its

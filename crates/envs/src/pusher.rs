@@ -107,6 +107,23 @@ fn bad(message: String) -> EnvError {
     EnvError::BadOption(format!("assets/urdf/pusher.urdf: {message}"))
 }
 
+/// The model of `pusher.urdf`, read once.
+fn model() -> Result<&'static RobotDescription, EnvError> {
+    static MODEL: std::sync::OnceLock<Result<RobotDescription, String>> =
+        std::sync::OnceLock::new();
+    MODEL
+        .get_or_init(|| {
+            RobotDescription::from_str_with_base(
+                PUSHER_URDF,
+                "assets/urdf/pusher.urdf",
+                std::path::Path::new("assets/urdf"),
+            )
+            .map_err(|e| e.to_string())
+        })
+        .as_ref()
+        .map_err(|e| bad(e.clone()))
+}
+
 impl Pusher {
     /// A Pusher with the given options, at the model's zero state.
     pub fn new(options: PusherOptions) -> Result<Self, EnvError> {
@@ -115,12 +132,7 @@ impl Pusher {
                 "pusher substeps is 0: expected at least 1".into(),
             ));
         }
-        let description = RobotDescription::from_str_with_base(
-            PUSHER_URDF,
-            "assets/urdf/pusher.urdf",
-            std::path::Path::new("assets/urdf"),
-        )
-        .map_err(|e| bad(e.to_string()))?;
+        let description = model()?.clone();
         let link = |name: &str| {
             description
                 .link_index(name)
@@ -436,6 +448,28 @@ impl Env for Pusher {
                 trail: false,
             });
         }
+        // The arm's contacts (with the object or the table); the object always rests on the
+        // table, so that contact is left out.
+        let object = self.links.object;
+        let contacts: Vec<[f64; 3]> = self
+            .sim
+            .contacts()
+            .iter()
+            .filter(|c| {
+                c.depth > -PUSHER_CONTACT_MARGIN
+                    && c.bodies
+                        .iter()
+                        .any(|b| matches!(b, BodyRef::Link(i) if *i != object))
+            })
+            .map(|c| c.point)
+            .collect();
+        markers.push(Marker {
+            name: "contacts",
+            shape: MarkerShape::Points(contacts),
+            radius: 0.008,
+            rgba: [1.0, 0.85, 0.1, 1.0],
+            trail: false,
+        });
         let touching = if self.touching { 1.0 } else { 0.0 };
         let d = self.reward_terms_of(&[]);
         Some(Scene {
@@ -633,7 +667,8 @@ pub(crate) fn registration() -> crate::Registration {
             obs_dim: 23,
             act_dim: 7,
             max_episode_steps: PUSHER_MAX_EPISODE_STEPS,
-            reward_threshold: None,
+            // Gymnasium registers Pusher-v5 with a reward threshold of 0.
+            reward_threshold: Some(0.0),
             success_threshold: None,
             physics: bound.clone(),
             params: bound,

@@ -196,3 +196,46 @@ fn a_snapshot_restores_state_and_resets() {
     other.restore(&snap).unwrap();
     assert_eq!(run(&mut other), first);
 }
+
+/// While the arm touches the object its scene shows the contact points, near the object; at the
+/// start, when the arm touches nothing, none (the object's rest on the table is not drawn).
+#[test]
+fn the_scene_draws_the_contacts_while_the_arm_touches_the_object() {
+    let file = cases();
+    let case = file
+        .cases
+        .iter()
+        .find(|c| c.kind == "scripted")
+        .expect("a pushing case");
+    let mut env = Pusher::new(PusherOptions::default()).unwrap();
+    env.set_state(&case.initial_qpos, &case.initial_qvel)
+        .unwrap();
+    let contacts = |env: &Pusher| -> Vec<[f64; 3]> {
+        let scene = env.scene().unwrap();
+        let m = scene
+            .markers
+            .iter()
+            .find(|m| m.name == "contacts")
+            .expect("a contacts marker");
+        match &m.shape {
+            sacsim_envs::MarkerShape::Points(p) => p.clone(),
+            other => panic!("{other:?}"),
+        }
+    };
+    assert!(contacts(&env).is_empty());
+    let mut touched = 0;
+    for a in &case.actions {
+        env.step_unchecked(a).unwrap();
+        let points = contacts(&env);
+        if env.touching() {
+            touched += 1;
+            let o = env.object();
+            for p in &points {
+                let d = ((p[0] - o[0]).powi(2) + (p[1] - o[1]).powi(2)).sqrt();
+                assert!(d < 0.2, "contact {p:?} far from the object at {o:?}");
+            }
+            assert!(!points.is_empty());
+        }
+    }
+    assert!(touched > 0, "the scripted case never touched the object");
+}
