@@ -178,7 +178,8 @@ pub struct ReplayArgs {
 
 #[derive(Debug, Args)]
 pub struct RolloutArgs {
-    /// Environment of the cases: pendulum or reacher.
+    /// Environment of the cases: pendulum, reacher or pusher (the envs that declare recorded
+    /// cases).
     #[arg(long, value_name = "ID")]
     pub env: String,
     /// Cases in the golden JSON format (initial states and actions; expected values are ignored).
@@ -188,8 +189,8 @@ pub struct RolloutArgs {
     /// torque-driven trees) [default: rapier].
     #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(sacsim_envs::EngineKind::NAMES))]
     pub engine: Option<String>,
-    /// Reacher substeps per 0.02 s step [default: 6 solver substeps on rapier, 2 RK4 steps on
-    /// chain].
+    /// Substeps [default: the env's own; the Reacher's per 0.02 s step: 6 solver substeps on
+    /// rapier, 2 RK4 steps on chain; the Pusher's per 0.01 s physics step: 4].
     #[arg(long)]
     pub substeps: Option<usize>,
 }
@@ -202,8 +203,9 @@ pub enum BenchWhat {
     Sac,
     /// Learning curves and wall-clock time to threshold over several seeds.
     Learn,
-    /// Reacher against the 24 recorded MuJoCo Reacher-v5 trajectories: per-case fingertip and
-    /// return error, worst figures of the clear and the limit cases, cost per env step.
+    /// Every env with recorded MuJoCo cases (the Reacher's and the Pusher's 24; `--env` picks
+    /// one): per-case error of the tracked point and of the return, worst figures of the easy
+    /// and the hard cases (clear/limit, clear/pushing), cost per env step.
     Fidelity,
 }
 
@@ -247,7 +249,8 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 100)]
     pub final_episodes: usize,
     /// `envs`: substeps of every env that takes them [default: each env's own]; `fidelity`: the
-    /// one setting to measure [default: each of 2, 4, 6, 8, 12, 16 on rapier, 1, 2, 4 on chain].
+    /// one setting to measure [default: the env's sweep; the Reacher's 2, 4, 6, 8, 12, 16 on
+    /// rapier, 1, 2, 4 on chain; the Pusher's 1, 2, 4, 8, 16].
     #[arg(long)]
     pub substeps: Option<usize>,
     /// `fidelity`: replace the elbow soft limit's solref of reacher.urdf by TIMECONST,DAMPRATIO
