@@ -310,6 +310,20 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
     if args.final_episodes == 0 {
         bail!("--final-episodes 0: expected at least 1");
     }
+    let save_dir = |seed: u64| {
+        args.save_runs
+            .as_ref()
+            .map(|d| d.join(format!("seed-{seed}")))
+    };
+    for &seed in &seeds {
+        // Refused before any training: an existing folder is never touched.
+        if let Some(dir) = save_dir(seed).filter(|d| d.exists()) {
+            bail!(
+                "--save-runs: {} exists; nothing was touched (choose another DIR or move it)",
+                dir.display()
+            );
+        }
+    }
     let mut finals = Vec::new();
     let mut times = Vec::new();
     let mut walls = Vec::new();
@@ -345,6 +359,19 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
         trainer.run(u64::MAX, &mut curve)?;
         let total = start.elapsed().as_secs_f64();
         walls.push(total);
+        if let Some(dir) = save_dir(seed) {
+            sacsim_sac::run_folder::create(&dir, false)
+                .with_context(|| format!("--save-runs {}", dir.display()))?;
+            let resolved = trainer
+                .run_config()
+                .context("a trainer built from a run config")?;
+            sacsim_sac::run_folder::write_atomic(
+                &dir.join(sacsim_sac::run_folder::CONFIG),
+                resolved.to_toml().as_bytes(),
+            )?;
+            sacsim_sac::run_folder::write_env_record(&dir, &spec)?;
+            trainer.save_checkpoint(&dir)?;
+        }
         let first = curve.points.iter().find(|p| met(p.1, p.3)).copied();
         let last = curve.points.last().copied();
         // A larger independent evaluation of the final policy.

@@ -32,8 +32,10 @@ pub enum Command {
     Rollout(RolloutArgs),
     /// Benchmarks: environment stepping, SAC updates, learning speed.
     Bench(BenchArgs),
-    /// Load a URDF file, print its links and joints, optionally simulate it under gravity.
-    Urdf(UrdfArgs),
+    /// Load a robot file (URDF or MJCF, chosen by content), print its links and joints,
+    /// optionally simulate it under gravity. `sacsim urdf` is the same command.
+    #[command(alias = "urdf")]
+    Robot(UrdfArgs),
     /// List every registered environment and every env spec file in assets/envs/.
     Envs(EnvsArgs),
 }
@@ -248,6 +250,10 @@ pub struct BenchArgs {
     /// `learn`: episodes of the final evaluation.
     #[arg(long, default_value_t = 100)]
     pub final_episodes: usize,
+    /// `learn`: keep each seed's final policy as a run folder DIR/seed-N (config, env record and
+    /// the final checkpoint), for `sacsim eval`, `replay` and `export`. DIR/seed-N must not exist.
+    #[arg(long, value_name = "DIR")]
+    pub save_runs: Option<PathBuf>,
     /// `envs`: substeps of every env that takes them [default: each env's own]; `fidelity`: the
     /// one setting to measure [default: the env's sweep; the Reacher's 2, 4, 6, 8, 12, 16 on
     /// rapier, 1, 2, 4 on chain; the Pusher's 1, 2, 4, 8, 16].
@@ -268,10 +274,10 @@ pub struct BenchArgs {
 
 #[derive(Debug, Args)]
 pub struct UrdfArgs {
-    /// The URDF file.
+    /// The robot file: URDF, or MJCF (a `<mujoco>` root, read through rapier3d-mjcf).
     pub file: PathBuf,
-    /// Let the robot move under gravity with zero torques from q = 0 for this many seconds,
-    /// printing joint positions every 0.1 s.
+    /// Let the robot move under gravity with zero torques from q = 0 (or --q0) for this many
+    /// seconds, printing joint positions every 0.1 s.
     #[arg(long, value_name = "SECONDS")]
     pub simulate: Option<f64>,
     /// Physics timestep of --simulate, in seconds.
@@ -280,7 +286,17 @@ pub struct UrdfArgs {
     /// Solver substeps per timestep.
     #[arg(long, default_value_t = 4)]
     pub substeps: usize,
-    /// Print JSON: {"links", "joints", "dof", "mass", "trajectory"}.
+    /// The joint configuration --simulate starts from, one value per degree of freedom in the
+    /// order of the joints (rad or m) [default: all 0].
+    #[arg(
+        long,
+        value_name = "A,B,...",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    pub q0: Option<Vec<f64>>,
+    /// Print JSON: {"format", "links", "joints", "dof" (MuJoCo's nv: one per joint coordinate),
+    /// "mass", "warnings", "trajectory"}.
     #[arg(long)]
     pub json: bool,
 }

@@ -34,7 +34,7 @@ fn main() {
         cli::Command::Replay(a) => replay::run(a),
         cli::Command::Rollout(a) => rollout::run(a),
         cli::Command::Bench(a) => bench::run(a),
-        cli::Command::Urdf(a) => urdf::run(a),
+        cli::Command::Robot(a) => urdf::run(a),
         cli::Command::Envs(a) => envs::run(a),
     };
     match result {

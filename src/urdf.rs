@@ -1,4 +1,4 @@
-//! `sacsim urdf`: inspect and simulate a URDF robot.
+//! `sacsim robot` (alias `sacsim urdf`): inspect and simulate a URDF or MJCF robot.
 
 use anyhow::{Context, Result, bail};
 use sacsim_sim::{RobotDescription, SimParameters, Simulation};
@@ -35,6 +35,21 @@ pub fn run(args: UrdfArgs) -> Result<i32> {
         let mut sim = Simulation::new(d.clone(), params)
             .with_context(|| format!("{}: cannot build the simulation", args.file.display()))?;
         let zeros = vec![0.0; sim.dof()];
+        if let Some(q0) = &args.q0 {
+            if q0.len() != sim.dof() {
+                bail!(
+                    "--q0: {} values given, expected {} (one per degree of freedom: {})",
+                    q0.len(),
+                    sim.dof(),
+                    d.movable_joints()
+                        .map(|j| j.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+            sim.set_state(q0, &zeros)
+                .map_err(|e| anyhow::anyhow!("--q0: {e}"))?;
+        }
         let steps = (seconds / args.dt).round() as u64;
         let every = (0.1 / args.dt).round().max(1.0) as u64;
         trajectory.push((0.0, sim.q()));
@@ -55,9 +70,14 @@ pub fn run(args: UrdfArgs) -> Result<i32> {
             }
         }
     }
+    if args.q0.is_some() && args.simulate.is_none() {
+        bail!("--q0 is where --simulate starts: pass --simulate SECONDS too");
+    }
     if args.json {
         let out = json!({
             "name": d.name,
+            "format": d.format.as_str(),
+            "warnings": d.warnings,
             "links": d.links.iter().map(|l| json!({"name": l.name, "mass": l.mass})).collect::<Vec<_>>(),
             "joints": d.joints.iter().map(|j| json!({
                 "name": j.name,
@@ -78,7 +98,12 @@ pub fn run(args: UrdfArgs) -> Result<i32> {
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(0);
     }
-    println!("robot {} ({})", d.name, args.file.display());
+    println!(
+        "robot {} ({}, {})",
+        d.name,
+        args.file.display(),
+        d.format.as_str().to_uppercase()
+    );
     println!("links ({}):", d.links.len());
     for l in &d.links {
         println!("  {:<32} mass {:.6} kg", l.name, l.mass);

@@ -1,4 +1,4 @@
-//! `sacsim urdf`, `sacsim rollout` and `sacsim bench` through the real binary.
+//! `sacsim robot` (alias `urdf`), `sacsim rollout` and `sacsim bench` through the real binary.
 
 mod util;
 
@@ -85,6 +85,78 @@ fn urdf_prints_links_joints_and_simulates() {
     .unwrap();
     let e = fails(tmp.path(), &["urdf", "bad.urdf"]);
     assert!(e.contains("bad.urdf") && e.contains("malformed"), "{e}");
+}
+
+/// `sacsim robot` reads MJCF too (chosen by content), counts `dof` as MuJoCo's nv, prints what
+/// the model loses as warnings, and `--q0` starts `--simulate` from a given configuration.
+#[test]
+fn robot_inspects_an_mjcf_model_and_simulates_from_q0() {
+    let tmp = TempDir::new("robot");
+    let pendulum = repo().join("crates/sim/tests/data/mjcf_pendulum.xml");
+    let p = pendulum.to_str().unwrap();
+    let text = ok(tmp.path(), &["robot", p]);
+    for s in ["MJCF", "hinge", "dof 1", "arm", "bob"] {
+        assert!(text.contains(s), "{s} missing:\n{text}");
+    }
+    let out = run(
+        tmp.path(),
+        &[
+            "robot",
+            p,
+            "--json",
+            "--simulate",
+            "0.5",
+            "--dt",
+            "0.002",
+            "--q0",
+            "0.785398",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["format"], "mjcf");
+    assert_eq!(json["dof"], 1);
+    assert_eq!(
+        json["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|j| j["type"] != "fixed")
+            .count(),
+        1
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("<option timestep>"),
+        "warnings go to stderr"
+    );
+    let traj = json["trajectory"].as_array().unwrap();
+    assert_eq!(traj[0]["q"][0], 0.785398);
+    // Released where the bob hangs straight down (the arm points 45 degrees below horizontal at
+    // q = 0), it stays there.
+    for p in traj {
+        assert!(
+            (p["q"][0].as_f64().unwrap() - 0.785398).abs() < 1e-3,
+            "{traj:?}"
+        );
+    }
+    // Released at q = 0 it swings.
+    let json: serde_json::Value = serde_json::from_str(&ok(
+        tmp.path(),
+        &["robot", p, "--json", "--simulate", "0.5", "--dt", "0.002"],
+    ))
+    .unwrap();
+    let last = json["trajectory"].as_array().unwrap().last().unwrap()["q"][0]
+        .as_f64()
+        .unwrap();
+    assert!(last.abs() > 0.1, "it swings: {last}");
+    let e = fails(tmp.path(), &["robot", p, "--simulate", "1", "--q0", "1,2"]);
+    assert!(e.contains("--q0") && e.contains("expected 1"), "{e}");
+    let e = fails(tmp.path(), &["urdf", p, "--q0", "1"]);
+    assert!(e.contains("--simulate"), "{e}");
 }
 
 /// `sacsim rollout --env ENV --cases FILE` on a recorded file of `crates/envs/tests/data`: its

@@ -126,6 +126,7 @@ const KEYS: &[&str] = &[
     "summary",
     "kind",
     "urdf",
+    "robot",
     "end_effector",
     "ee_offset",
     "joints",
@@ -332,6 +333,7 @@ fn normalize(dir: &Path, relative: &Path) -> PathBuf {
 /// [`sacsim_sim::resolve_resource`].
 fn load_urdf(
     reader: &Reader,
+    key: &str,
     uri: &str,
     spec_dir: &Path,
     from: &RobotFrom,
@@ -341,7 +343,7 @@ fn load_urdf(
     } else {
         normalize(spec_dir, Path::new(uri))
     };
-    let to_err = |e: sacsim_sim::UrdfError| reader.bad("urdf", e.to_string());
+    let to_err = |e: sacsim_sim::UrdfError| reader.bad(key, e.to_string());
     let base = path.parent().unwrap_or(Path::new("."));
     let source = |text: &str, label: String| SourceFile::new("robot", label, text);
     match from {
@@ -362,7 +364,7 @@ fn load_urdf(
     }
     let text = std::fs::read_to_string(&path).map_err(|_| {
         reader.bad(
-            "urdf",
+            key,
             format!(
                 "'{uri}' resolves to {}, which is not a file (paths are relative to the spec file)",
                 path.display()
@@ -460,8 +462,25 @@ fn parse_spec_from(
         return Err(r.bad("id", format!("is \"{id}\": expected a name without spaces")));
     }
     let spec_dir = source.parent().unwrap_or(Path::new("."));
-    let urdf = r.required_string("urdf", "the robot's URDF file, relative to the spec file")?;
-    let (description, robot_file) = load_urdf(&r, &urdf, spec_dir, &robot_from)?;
+    // `urdf` names a URDF file; `robot` a URDF or an MJCF file (chosen by content).
+    let (key, urdf) = match (r.string("urdf")?, r.string("robot")?) {
+        (Some(_), Some(_)) => {
+            return Err(r.bad(
+                "robot",
+                "and urdf are both given: expected one robot file (robot = \"arm.xml\" for URDF or MJCF, or urdf = \"arm.urdf\")",
+            ));
+        }
+        (Some(u), None) => ("urdf", u),
+        (None, Some(u)) => ("robot", u),
+        (None, None) => (
+            "urdf",
+            r.required_string(
+                "urdf",
+                "the robot's URDF file, relative to the spec file (or robot = \"arm.xml\" for an MJCF model)",
+            )?,
+        ),
+    };
+    let (description, robot_file) = load_urdf(&r, key, &urdf, spec_dir, &robot_from)?;
     let end_effector = r.required_string("end_effector", "the name of the end-effector link")?;
     let err = |key: &str, message: String| r.bad(key, message);
     crate::arm::end_effector_index(&description, &end_effector, &err)?;

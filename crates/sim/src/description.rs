@@ -101,7 +101,8 @@ pub struct LinkInfo {
     pub inertia: [[f64; 3]; 3],
     /// Visual geometry, for rendering.
     pub visuals: Vec<Visual>,
-    /// Collision geometry (`<collision>` primitives; meshes are skipped with a warning).
+    /// Collision geometry (`<collision>` primitives, and STL and OBJ meshes as their convex
+    /// hulls; a mesh that cannot be read is skipped with a warning).
     pub collisions: Vec<crate::Collision>,
 }
 
@@ -260,7 +261,28 @@ pub struct RobotDescription {
     /// Whether links of this robot that no joint joins touch each other
     /// (`<sacsim:self_collision/>` directly inside `<robot>`; off by default, as in Bullet).
     pub self_collision: bool,
+    /// The file format it was read from.
+    pub format: RobotFormat,
     pub(crate) urdf: urdf_rs::Robot,
+}
+
+/// The format of a robot file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotFormat {
+    /// URDF, with sacsim's extension elements.
+    Urdf,
+    /// MuJoCo's MJCF, read through rapier3d-mjcf.
+    Mjcf,
+}
+
+impl RobotFormat {
+    /// `urdf` or `mjcf`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RobotFormat::Urdf => "urdf",
+            RobotFormat::Mjcf => "mjcf",
+        }
+    }
 }
 
 /// What the XML pass learns that `urdf-rs` does not keep.
@@ -280,6 +302,8 @@ struct Extras {
     engine_substeps: Vec<(EngineKind, usize)>,
     /// Link name -> `<sacsim:friction>` of its collision geometry.
     friction: HashMap<String, f64>,
+    /// Link name -> `<sacsim:contact_bits contype conaffinity>` of its collision geometry.
+    contact_bits: HashMap<String, (u32, u32)>,
     /// Whether `<sacsim:self_collision/>` is there.
     self_collision: bool,
     /// The elements directly inside `<robot>`, in file order.
@@ -411,7 +435,7 @@ impl RobotDescription {
             .map(|(_, n)| *n)
     }
 
-    /// Reads and validates a URDF file.
+    /// Reads and validates a robot file: URDF, or MJCF (chosen by content: a `<mujoco>` root).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, UrdfError> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
@@ -422,13 +446,31 @@ impl RobotDescription {
         Self::from_str_with_base(&text, path, base)
     }
 
-    /// Reads and validates URDF text. `source` names it in errors; meshes resolve against `base_dir`.
+    /// Reads and validates robot text: URDF, or MJCF (chosen by content: a `<mujoco>` root).
+    /// `source` names it in errors; meshes resolve against `base_dir`.
     pub fn from_str_with_base(
         text: &str,
         source: impl AsRef<Path>,
         base_dir: &Path,
     ) -> Result<Self, UrdfError> {
         let path = source.as_ref().to_path_buf();
+        if crate::mjcf::is_mjcf(text) {
+            // An MJCF model: read by rapier3d-mjcf and written as the URDF of the same tree.
+            let (urdf, warnings) = crate::mjcf::to_urdf(text, &path, base_dir)?;
+            let mut d =
+                Self::from_urdf_text(&urdf, &path, base_dir).map_err(|e| UrdfError::Parse {
+                    path: path.clone(),
+                    message: format!("the URDF written from this MJCF model is refused: {e}"),
+                })?;
+            d.warnings.splice(0..0, warnings);
+            d.format = RobotFormat::Mjcf;
+            return Ok(d);
+        }
+        Self::from_urdf_text(text, &path, base_dir)
+    }
+
+    fn from_urdf_text(text: &str, path: &Path, base_dir: &Path) -> Result<Self, UrdfError> {
+        let path = path.to_path_buf();
         let mut line = 1;
         let mut extras = scan_xml(text, &path, &mut line).map_err(|e| e.at_line(line))?;
         let urdf = match urdf_rs::read_from_string(text) {
@@ -464,7 +506,15 @@ impl RobotDescription {
 }
 
 const NON_NUMERIC_ATTRIBUTES: &[&str] = &[
-    "name", "filename", "link", "joint", "type", "version", "engine",
+    "name",
+    "filename",
+    "link",
+    "joint",
+    "type",
+    "version",
+    "engine",
+    "contype",
+    "conaffinity",
 ];
 
 fn element_context(stack: &[String], here: &str) -> String {
@@ -787,6 +837,28 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                         }
                         extras.friction.insert(l, v);
                     }
+                    "sacsim:contact_bits" => {
+                        let Some(l) = current_link.clone().filter(|_| depth == 2) else {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: "<sacsim:contact_bits> belongs directly inside a <link>"
+                                    .into(),
+                            });
+                        };
+                        let mut bits = [0u32; 2];
+                        for (k, key) in ["contype", "conaffinity"].iter().enumerate() {
+                            let text = attribute(e, key).unwrap_or_default();
+                            bits[k] = text.trim().parse::<u32>().map_err(|_| UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context.clone(),
+                                message: format!(
+                                    "'{key}' is \"{text}\": expected a bit mask (an integer from 0 to 4294967295)"
+                                ),
+                            })?;
+                        }
+                        extras.contact_bits.insert(l, (bits[0], bits[1]));
+                    }
                     "sacsim:self_collision" => {
                         if depth != 1 {
                             return Err(UrdfError::Invalid {
@@ -1052,6 +1124,7 @@ fn build(
         warnings,
         engine_substeps: extras.engine_substeps.clone(),
         self_collision: extras.self_collision,
+        format: RobotFormat::Urdf,
         urdf,
     })
 }
@@ -1163,10 +1236,36 @@ fn tree_root(urdf: &urdf_rs::Robot, path: &Path) -> Result<usize, UrdfError> {
 fn read_collisions(
     l: &urdf_rs::Link,
     friction: f64,
+    bits: (u32, u32),
     path: &Path,
+    base_dir: &Path,
+    warnings: &mut Vec<String>,
 ) -> Result<Vec<crate::Collision>, UrdfError> {
     let mut out = Vec::new();
     for c in &l.collision {
+        if let urdf_rs::Geometry::Mesh { filename, scale } = &c.geometry {
+            // A collision mesh collides as its convex hull (parry3d's), as MuJoCo's meshes do.
+            let file = resolve_resource(filename, base_dir);
+            let scale = scale.map_or([1.0; 3], |s| s.0);
+            let hull = crate::mesh::read_vertices(&file, scale).and_then(|v| {
+                crate::mesh::hull(&v)
+                    .ok_or_else(|| format!("{}: its vertices span no volume", file.display()))
+            });
+            match hull {
+                Ok(points) => out.push(crate::Collision {
+                    shape: crate::Shape::ConvexHull { points },
+                    origin: Transform::from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0),
+                    friction,
+                    contype: bits.0,
+                    conaffinity: bits.1,
+                }),
+                Err(why) => warnings.push(format!(
+                    "link '{}': a collision mesh is skipped ({why}); mass comes from <inertial>",
+                    l.name
+                )),
+            }
+            continue;
+        }
         let shape = match &c.geometry {
             urdf_rs::Geometry::Box { size } => crate::Shape::Box {
                 half_extents: size.0.map(|s| s / 2.0),
@@ -1180,6 +1279,7 @@ fn read_collisions(
                 half_height: length / 2.0,
             },
             urdf_rs::Geometry::Sphere { radius } => crate::Shape::Sphere { radius: *radius },
+            // Read above, as convex hulls.
             urdf_rs::Geometry::Mesh { .. } => continue,
         };
         // urdf-rs stands in a zero box for an empty <geometry/>: nothing to collide.
@@ -1201,6 +1301,8 @@ fn read_collisions(
             shape,
             origin: Transform::from_xyz_rpy(c.origin.xyz.0, c.origin.rpy.0),
             friction,
+            contype: bits.0,
+            conaffinity: bits.1,
         });
     }
     Ok(out)
@@ -1305,19 +1407,8 @@ fn read_links(
             .get(&l.name)
             .copied()
             .unwrap_or(crate::DEFAULT_FRICTION);
-        let collisions = read_collisions(l, friction, path)?;
-        let meshes = l
-            .collision
-            .iter()
-            .filter(|c| matches!(c.geometry, urdf_rs::Geometry::Mesh { .. }))
-            .count();
-        if meshes > 0 {
-            warnings.push(format!(
-                "link '{}': {meshes} mesh collision geometr{} skipped (sacsim collides primitives only: box, cylinder, capsule, sphere; mass comes from <inertial>)",
-                l.name,
-                if meshes == 1 { "y" } else { "ies" }
-            ));
-        }
+        let bits = extras.contact_bits.get(&l.name).copied().unwrap_or((1, 1));
+        let collisions = read_collisions(l, friction, bits, path, base_dir, warnings)?;
         let o = &l.inertial.origin;
         links.push(LinkInfo {
             name: l.name.clone(),

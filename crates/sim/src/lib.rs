@@ -49,15 +49,18 @@ mod description;
 pub mod engine;
 mod error;
 mod math;
+mod mesh;
+mod mjcf;
 mod simulation;
 mod surroundings;
 
 pub use description::{
-    Geometry, JointInfo, JointKind, LinkInfo, MAX_MAGNITUDE, MIN_GEAR, RobotDescription, SoftLimit,
-    Transform, Visual, leaves_package, resolve_resource,
+    Geometry, JointInfo, JointKind, LinkInfo, MAX_MAGNITUDE, MIN_GEAR, RobotDescription,
+    RobotFormat, SoftLimit, Transform, Visual, leaves_package, resolve_resource,
 };
 pub use engine::EngineKind;
 pub use error::{SimError, UrdfError};
+pub use mjcf::is_mjcf;
 pub use simulation::{Engine, PositionServo, SimParameters, Simulation};
 pub use surroundings::{
     BodyRef, Collision, Contact, DEFAULT_FRICTION, ObjectInfo, ObjectState, Shape, StaticInfo,

@@ -198,3 +198,24 @@ impl Transform {
         ]
     }
 }
+
+/// An inertia tensor given in a rotated frame (`frame.rotation`) expressed in the parent frame:
+/// `R I R^T`.
+pub(crate) fn rotate_inertia(frame: &Transform, inertia: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let cols = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]].map(|e| frame.rotate(e));
+    // R's columns are the rotated axes.
+    let r = |i: usize, j: usize| cols[j][i];
+    let mut out = [[0.0; 3]; 3];
+    for (a, row) in out.iter_mut().enumerate() {
+        for (b, v) in row.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for k in 0..3 {
+                for l in 0..3 {
+                    sum += r(a, k) * inertia[k][l] * r(b, l);
+                }
+            }
+            *v = sum;
+        }
+    }
+    out
+}

@@ -5,7 +5,7 @@
 use crate::{SimError, Transform};
 
 /// A collision shape in its own frame. Cylinders and capsules run along z, as URDF's do.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// A box with these half extents (m).
     Box {
@@ -33,6 +33,11 @@ pub enum Shape {
     },
     /// The half space `z <= 0` of its frame (static scenery only): a ground plane.
     Plane,
+    /// The convex hull of these points (m): a mesh's collision geometry, as parry3d builds it.
+    ConvexHull {
+        /// The hull's vertices.
+        points: Vec<[f64; 3]>,
+    },
 }
 
 impl Shape {
@@ -54,6 +59,20 @@ impl Shape {
                 half_height,
             } => vec![("radius", radius), ("half height", half_height)],
             Shape::Plane => Vec::new(),
+            Shape::ConvexHull { ref points } => {
+                if points.iter().flatten().any(|v| !(v.abs() <= 1e6))
+                    || crate::mesh::hull(points).is_none()
+                {
+                    return Err(SimError::BadShape {
+                        what: what.to_string(),
+                        message: format!(
+                            "a convex hull of {} points: expected at least 4 finite points within 1e6 m, not all in one plane",
+                            points.len()
+                        ),
+                    });
+                }
+                Vec::new()
+            }
         };
         for (name, v) in dims {
             if !(v.is_finite() && v > 0.0 && v <= 1e6) {
@@ -81,8 +100,32 @@ impl Shape {
                 half_height: h,
             } => PI * r * r * 2.0 * h + 4.0 / 3.0 * PI * r * r * r,
             Shape::Plane => f64::INFINITY,
+            Shape::ConvexHull { ref points } => hull_volume(points),
         }
     }
+}
+
+/// The volume of the convex hull of `points` (parry3d's hull, as a fan of tetrahedra).
+fn hull_volume(points: &[[f64; 3]]) -> f64 {
+    use rapier3d::math::{Real, Vector};
+    let pts: Vec<Vector> = points
+        .iter()
+        .map(|p| Vector::new(p[0] as Real, p[1] as Real, p[2] as Real))
+        .collect();
+    let Ok((v, tris)) = rapier3d::parry::transformation::try_convex_hull(&pts) else {
+        return 0.0;
+    };
+    let p = |i: u32| {
+        let q = v[i as usize];
+        [q.x as f64, q.y as f64, q.z as f64]
+    };
+    tris.iter()
+        .map(|t| {
+            let (a, b, c) = (p(t[0]), p(t[1]), p(t[2]));
+            crate::math::dot(a, crate::math::cross(b, c)) / 6.0
+        })
+        .sum::<f64>()
+        .abs()
 }
 
 /// MuJoCo's default sliding friction, for geometry whose file gives none.
@@ -98,6 +141,12 @@ pub struct Collision {
     /// Sliding friction coefficient (`<sacsim:friction value>` of the link, else
     /// [`DEFAULT_FRICTION`]). Two touching shapes use the larger of their two, as MuJoCo does.
     pub friction: f64,
+    /// MuJoCo's contact bits (`<sacsim:contact_bits>` of the link, else 1 and 1): two shapes
+    /// may touch when `contype1 & conaffinity2` or `contype2 & conaffinity1` is not zero.
+    /// Objects and scenery have 1 and 1.
+    pub contype: u32,
+    /// See [`Collision::contype`].
+    pub conaffinity: u32,
 }
 
 /// A free rigid body that is not the robot: six degrees of freedom, uniform density.

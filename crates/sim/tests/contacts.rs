@@ -325,8 +325,8 @@ fn what_cannot_be_simulated_is_refused_by_name() {
     assert!(sim.set_object_state(0, &s).is_err());
 }
 
-/// URDF collision primitives are read with the link's friction; a mesh is skipped with a
-/// warning.
+/// URDF collision primitives are read with the link's friction; a mesh that cannot be read is
+/// skipped with a warning.
 #[test]
 fn collision_primitives_are_read_from_the_urdf() {
     let d = robot(
@@ -346,8 +346,115 @@ fn collision_primitives_are_read_from_the_urdf() {
     );
     assert_eq!((c.friction, c.origin.translation), (0.4, [0.0, 0.0, 0.1]));
     assert!(
-        d.warnings.iter().any(|w| w.contains("mesh collision")),
+        d.warnings
+            .iter()
+            .any(|w| w.contains("collision mesh") && w.contains("nowhere.stl")),
         "{:?}",
         d.warnings
     );
+}
+
+/// A cube of side 0.2 as a Wavefront OBJ (8 vertices, 12 triangles).
+const CUBE_OBJ: &str = "o cube
+v -0.1 -0.1 -0.1
+v 0.1 -0.1 -0.1
+v 0.1 0.1 -0.1
+v -0.1 0.1 -0.1
+v -0.1 -0.1 0.1
+v 0.1 -0.1 0.1
+v 0.1 0.1 0.1
+v -0.1 0.1 0.1
+f 1 2 3\nf 1 3 4\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8
+";
+
+/// A binary STL of one tetrahedron (0,0,0), (1,0,0), (0,1,0), (0,0,1) in mm, four faces.
+fn tetra_stl() -> Vec<u8> {
+    let v = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let mut out = vec![0u8; 80];
+    out.extend_from_slice(&(faces.len() as u32).to_le_bytes());
+    for f in faces {
+        out.extend_from_slice(&[0u8; 12]);
+        for i in f {
+            for c in v[i] {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        out.extend_from_slice(&[0u8; 2]);
+    }
+    out
+}
+
+/// Collision meshes collide as their convex hulls (parry3d's): an OBJ cube scaled to 0.2 x 0.2 x
+/// 0.1 on a vertical slider comes to rest on a plane at its half height, as the same box as a
+/// primitive does; a binary STL is read too; a mesh that cannot be read costs its collision
+/// with a warning naming it, never the load.
+#[test]
+fn collision_meshes_collide_as_their_convex_hulls() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("meshes");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("cube.obj"), CUBE_OBJ).unwrap();
+    std::fs::write(dir.join("tetra.stl"), tetra_stl()).unwrap();
+    std::fs::write(dir.join("cube.dae"), "<COLLADA/>").unwrap();
+    let slider = |geometry: &str| {
+        format!(
+            r#"<robot name="drop"><link name="base"/>
+<link name="block"><inertial><mass value="1"/><inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.007"/></inertial>
+<collision><geometry>{geometry}</geometry></collision></link>
+<joint name="z" type="prismatic"><parent link="base"/><child link="block"/><origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="10" velocity="10"/></joint></robot>"#
+        )
+    };
+    let load = |text: &str| RobotDescription::from_str_with_base(text, "drop.urdf", &dir).unwrap();
+    let mesh = load(&slider(r#"<mesh filename="cube.obj" scale="1 1 0.5"/>"#));
+    let Shape::ConvexHull { points } = &mesh.links[1].collisions[0].shape else {
+        panic!("{:?}", mesh.links[1].collisions)
+    };
+    assert_eq!(points.len(), 8, "{points:?}");
+    let volume = mesh.links[1].collisions[0].shape.volume();
+    assert!((volume - 0.004).abs() < 1e-9, "{volume}");
+    let boxed = load(&slider(r#"<box size="0.2 0.2 0.1"/>"#));
+    let rest = |d: RobotDescription| {
+        let surroundings = Surroundings {
+            objects: vec![],
+            statics: vec![ground()],
+        };
+        let mut sim =
+            Simulation::with_surroundings(d, surroundings, params([0.0, 0.0, -9.81])).unwrap();
+        for _ in 0..200 {
+            sim.step(&[0.0]).unwrap();
+        }
+        0.3 + sim.q()[0]
+    };
+    let (hull_z, box_z) = (rest(mesh), rest(boxed));
+    assert!(
+        (hull_z - 0.05).abs() < 1e-3 && (hull_z - box_z).abs() < 1e-4,
+        "the hull rests at {hull_z} m, the box at {box_z} m (half height 0.05)"
+    );
+
+    let stl = load(&slider(
+        r#"<mesh filename="tetra.stl" scale="0.001 0.001 0.001"/>"#,
+    ));
+    let Shape::ConvexHull { points } = &stl.links[1].collisions[0].shape else {
+        panic!("{:?}", stl.links[1].collisions)
+    };
+    assert_eq!(points.len(), 4);
+    assert!(points.iter().flatten().all(|v| *v <= 0.001 + 1e-9));
+
+    for (file, why) in [("missing.obj", "cannot read"), ("cube.dae", ".dae meshes")] {
+        let d = load(&slider(&format!(r#"<mesh filename="{file}"/>"#)));
+        assert!(d.links[1].collisions.is_empty());
+        assert!(
+            d.warnings
+                .iter()
+                .any(|w| w.contains("block") && w.contains(file) && w.contains(why)),
+            "{file}: {:?}",
+            d.warnings
+        );
+    }
 }

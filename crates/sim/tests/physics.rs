@@ -220,7 +220,8 @@ fn mixed_joint_types_load_and_move_under_gravity() {
     );
     let spin = d.joints.iter().find(|j| j.name == "spin").unwrap();
     assert_eq!((spin.damping, spin.lower), (0.2, f64::NEG_INFINITY));
-    // Meshes resolve against the file's folder; their collision copies are skipped with a warning.
+    // Meshes resolve against the file's folder; a collision mesh of one triangle spans no volume
+    // and is skipped with a warning.
     let base = &d.links[d.link_index("base").unwrap()];
     match &base.visuals[0].geometry {
         sacsim_sim::Geometry::Mesh { path: p, scale } => {
@@ -610,4 +611,55 @@ fn a_reset_writes_coordinates_even_after_the_state_went_non_finite() {
     // The same bits as a fresh world: the reset leaves nothing of the broken state behind.
     assert_eq!(q, qf, "after the reset {q:?}, fresh {qf:?}");
     assert_eq!(sim.qd(), fresh.qd());
+}
+
+/// A link whose `<inertial>` frame is rotated: both engines read the tensor in that frame (the
+/// URDF convention), so it steps exactly as the same link with the tensor turned into the link
+/// frame by hand. rapier-urdf alone drops the rotation; the rapier backend puts it back.
+#[test]
+fn a_rotated_inertial_frame_is_honoured_on_both_engines() {
+    let link = |inertial: &str| {
+        format!(
+            r#"<robot name="r"><link name="base"/>
+<link name="arm"><inertial>{inertial}</inertial></link>
+<joint name="hinge" type="continuous"><parent link="base"/><child link="arm"/><axis xyz="1 0 0"/></joint>
+</robot>"#
+        )
+    };
+    // A quarter turn about y takes the principal x axis to -z and z to x: diag(1, 10, 20) g m^2
+    // there is diag(20, 10, 1) in the link frame.
+    let rotated = link(
+        r#"<origin xyz="0 0.1 0" rpy="0 1.5707963267948966 0"/><mass value="2"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.02"/>"#,
+    );
+    let by_hand = link(
+        r#"<origin xyz="0 0.1 0" rpy="0 0 0"/><mass value="2"/><inertia ixx="0.02" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.001"/>"#,
+    );
+    for engine in [
+        sacsim_sim::EngineKind::Rapier,
+        sacsim_sim::EngineKind::Chain,
+    ] {
+        let run = |text: &str| {
+            let d = RobotDescription::from_str_with_base(text, "r.urdf", std::path::Path::new("."))
+                .unwrap();
+            let mut sim = Simulation::new(
+                d,
+                SimParameters {
+                    dt: 0.01,
+                    substeps: 4,
+                    gravity: [0.0, 0.0, -9.81],
+                    engine,
+                },
+            )
+            .unwrap();
+            for _ in 0..20 {
+                sim.step(&[0.05]).unwrap();
+            }
+            (sim.q()[0], sim.qd()[0])
+        };
+        let (a, b) = (run(&rotated), run(&by_hand));
+        assert!(
+            (a.0 - b.0).abs() < 1e-6 * b.0.abs().max(1e-3) && (a.1 - b.1).abs() < 1e-5 * b.1.abs(),
+            "{engine:?}: rotated frame {a:?}, by hand {b:?}"
+        );
+    }
 }

@@ -73,6 +73,17 @@ fn collider(shape: &Shape, pose: &Transform, friction: f64) -> ColliderBuilder {
             ColliderBuilder::new(SharedShape::halfspace(Vector::Z)),
             Pose::IDENTITY,
         ),
+        Shape::ConvexHull { ref points } => {
+            let pts: Vec<Vector> = points
+                .iter()
+                .map(|p| Vector::new(p[0] as Real, p[1] as Real, p[2] as Real))
+                .collect();
+            (
+                // Validated: the points span a volume, so the hull exists.
+                ColliderBuilder::convex_hull(&pts).unwrap_or_else(|| ColliderBuilder::ball(0.0)),
+                Pose::IDENTITY,
+            )
+        }
     };
     builder
         .position(pose * local)
@@ -84,6 +95,46 @@ fn collider(shape: &Shape, pose: &Transform, friction: f64) -> ColliderBuilder {
 /// Inserts the colliders of the links, the objects and the scenery when there is something to
 /// touch (surroundings, or a robot that collides with itself); returns the objects' bodies and
 /// what each collider belongs to.
+/// MuJoCo's contact filter on rapier's groups, exactly: MuJoCo lets two shapes touch when
+/// `contype1 & conaffinity2 | contype2 & conaffinity1` is not zero (an OR), rapier when
+/// `memberships1 & filter2` and `memberships2 & filter1` both are (an AND). Each distinct
+/// `(contype, conaffinity)` pair is a class with its own membership bit, whose filter holds the
+/// bits of every class MuJoCo's rule lets it touch; the rule is symmetric, so the AND of the two
+/// tests is MuJoCo's answer. Past 32 classes the rest share the last bit's answer for `(1, 1)`.
+struct ContactClasses {
+    classes: Vec<(u32, u32)>,
+}
+
+impl ContactClasses {
+    fn of(description: &RobotDescription) -> Self {
+        let mut classes = vec![(1, 1)];
+        for c in description.links.iter().flat_map(|l| &l.collisions) {
+            let bits = (c.contype, c.conaffinity);
+            if !classes.contains(&bits) && classes.len() < 32 {
+                classes.push(bits);
+            }
+        }
+        ContactClasses { classes }
+    }
+
+    fn of_bits(&self, contype: u32, conaffinity: u32) -> InteractionGroups {
+        let touch = |a: (u32, u32), b: (u32, u32)| a.0 & b.1 != 0 || b.0 & a.1 != 0;
+        let me = (contype, conaffinity);
+        let k = self.classes.iter().position(|&c| c == me).unwrap_or(0);
+        let mut filter = 0u32;
+        for (j, &c) in self.classes.iter().enumerate() {
+            if touch(me, c) {
+                filter |= 1 << j;
+            }
+        }
+        InteractionGroups::new(
+            Group::from_bits_truncate(1 << k),
+            Group::from_bits_truncate(filter),
+            InteractionTestMode::And,
+        )
+    }
+}
+
 pub(super) fn insert_colliders(
     world: &mut PhysicsWorld,
     description: &RobotDescription,
@@ -95,10 +146,15 @@ pub(super) fn insert_colliders(
     if surroundings.is_empty() && !description.self_collision {
         return (objects, owners);
     }
+    let groups = ContactClasses::of(description);
     for (i, (link, &body)) in description.links.iter().zip(link_bodies).enumerate() {
         for c in &link.collisions {
+            let g = groups.of_bits(c.contype, c.conaffinity);
             let h = world.colliders.insert_with_parent(
-                collider(&c.shape, &c.origin, c.friction).density(0.0),
+                collider(&c.shape, &c.origin, c.friction)
+                    .density(0.0)
+                    .collision_groups(g)
+                    .solver_groups(g),
                 body,
                 &mut world.bodies,
             );
@@ -112,7 +168,10 @@ pub(super) fn insert_colliders(
                 .can_sleep(false),
         );
         let h = world.colliders.insert_with_parent(
-            collider(&o.shape, &Transform::IDENTITY, o.friction).mass(o.mass as Real),
+            collider(&o.shape, &Transform::IDENTITY, o.friction)
+                .mass(o.mass as Real)
+                .collision_groups(groups.of_bits(1, 1))
+                .solver_groups(groups.of_bits(1, 1)),
             body,
             &mut world.bodies,
         );
@@ -120,9 +179,11 @@ pub(super) fn insert_colliders(
         objects.push(body);
     }
     for (i, s) in surroundings.statics.iter().enumerate() {
-        let h = world
-            .colliders
-            .insert(collider(&s.shape, &s.pose, s.friction));
+        let h = world.colliders.insert(
+            collider(&s.shape, &s.pose, s.friction)
+                .collision_groups(groups.of_bits(1, 1))
+                .solver_groups(groups.of_bits(1, 1)),
+        );
         owners.insert(h, BodyRef::Static(i));
     }
     (objects, owners)

@@ -103,6 +103,34 @@ impl RapierBackend {
             },
         );
         let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
+        // rapier-urdf reads an <inertial>'s tensor as if in the link frame and drops the
+        // <origin rpy>: a rotated inertial frame is turned into the link frame here.
+        for (link, &h) in description.links.iter().zip(&link_bodies) {
+            if link.inertial_origin.rotation != [0.0, 0.0, 0.0, 1.0] && link.mass > 0.0 {
+                let i = crate::math::rotate_inertia(&link.inertial_origin, &link.inertia);
+                let [x, y, z] = link.inertial_origin.translation.map(|v| v as Real);
+                let m = |r: usize, c: usize| i[r][c] as Real;
+                let props = MassProperties::with_inertia_matrix(
+                    Vector::new(x, y, z),
+                    link.mass as Real,
+                    nalgebra::Matrix3::new(
+                        m(0, 0),
+                        m(0, 1),
+                        m(0, 2),
+                        m(1, 0),
+                        m(1, 1),
+                        m(1, 2),
+                        m(2, 0),
+                        m(2, 1),
+                        m(2, 2),
+                    )
+                    .into(),
+                );
+                if let Some(rb) = world.bodies.get_mut(h) {
+                    rb.set_additional_mass_properties(props, false);
+                }
+            }
+        }
         let (object_bodies, owners) =
             contacts::insert_colliders(&mut world, description, surroundings, &link_bodies);
         for &h in &link_bodies {
@@ -158,6 +186,15 @@ impl RapierBackend {
             mb.frictions_mut().fill(0.0);
             for (slot, joint) in slots.iter().zip(description.movable_joints()) {
                 mb.armature_mut()[slot.assembly] = joint.armature as Real;
+            }
+            // rapier-urdf limits every prismatic joint, to [0, 0] when the file gives no
+            // <limit>: an unlimited slide is free.
+            for s in slots
+                .iter()
+                .filter(|s| s.prismatic && !s.limits[0].is_finite())
+            {
+                let link = mb.link_mut(s.link).expect("link of this multibody");
+                link.joint.data.limit_axes.remove(JointAxesMask::LIN_X);
             }
             if slots.iter().any(|s| s.soft.is_some()) {
                 // A soft limit replaces rapier's hard one, and needs the joint's effective
