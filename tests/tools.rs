@@ -134,12 +134,13 @@ fn robot_inspects_an_mjcf_model_and_simulates_from_q0() {
         "warnings go to stderr"
     );
     let traj = json["trajectory"].as_array().unwrap();
-    assert_eq!(traj[0]["q"][0], 0.785398);
+    // rapier holds the state in f32.
+    assert!((traj[0]["q"][0].as_f64().unwrap() - std::f64::consts::FRAC_PI_4).abs() < 1e-6);
     // Released where the bob hangs straight down (the arm points 45 degrees below horizontal at
     // q = 0), it stays there.
     for p in traj {
         assert!(
-            (p["q"][0].as_f64().unwrap() - 0.785398).abs() < 1e-3,
+            (p["q"][0].as_f64().unwrap() - std::f64::consts::FRAC_PI_4).abs() < 1e-3,
             "{traj:?}"
         );
     }

@@ -209,9 +209,9 @@ pub(crate) fn rotate_inertia(frame: &Transform, inertia: &[[f64; 3]; 3]) -> [[f6
     for (a, row) in out.iter_mut().enumerate() {
         for (b, v) in row.iter_mut().enumerate() {
             let mut sum = 0.0;
-            for k in 0..3 {
-                for l in 0..3 {
-                    sum += r(a, k) * inertia[k][l] * r(b, l);
+            for (k, irow) in inertia.iter().enumerate() {
+                for (l, ikl) in irow.iter().enumerate() {
+                    sum += r(a, k) * ikl * r(b, l);
                 }
             }
             *v = sum;

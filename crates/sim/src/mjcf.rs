@@ -846,13 +846,12 @@ fn write_urdf(
                         num32(hi)
                     );
                 }
-                None if kind == "prismatic" => {
-                    if !effort.is_empty() {
-                        warnings.push(format!(
-                            "joint '{name}': an unlimited slide keeps no effort limit (its motor's control range)"
-                        ));
-                    }
+                None if kind == "prismatic" && !effort.is_empty() => {
+                    warnings.push(format!(
+                        "joint '{name}': an unlimited slide keeps no effort limit (its motor's control range)"
+                    ));
                 }
+                None if kind == "prismatic" => {}
                 None if !effort.is_empty() => {
                     let _ = writeln!(joints_text, "    <limit{effort} velocity=\"1000\"/>");
                 }

@@ -60,7 +60,7 @@ impl Shape {
             } => vec![("radius", radius), ("half height", half_height)],
             Shape::Plane => Vec::new(),
             Shape::ConvexHull { ref points } => {
-                if points.iter().flatten().any(|v| !(v.abs() <= 1e6))
+                if points.iter().flatten().any(|v| v.is_nan() || v.abs() > 1e6)
                     || crate::mesh::hull(points).is_none()
                 {
                     return Err(SimError::BadShape {
