@@ -131,6 +131,30 @@ impl Arm {
         control: ArmControl,
         err: &dyn Fn(&str, String) -> EnvError,
     ) -> Result<Self, EnvError> {
+        Self::with_surroundings(
+            description,
+            sacsim_sim::Surroundings::default(),
+            params,
+            end_effector,
+            ee_offset,
+            joints,
+            control,
+            err,
+        )
+    }
+
+    /// [`Arm::new`] among objects and scenery it can touch (on rapier).
+    #[allow(clippy::too_many_arguments)]
+    pub fn with_surroundings(
+        description: RobotDescription,
+        surroundings: sacsim_sim::Surroundings,
+        params: SimParameters,
+        end_effector: &str,
+        ee_offset: [f64; 3],
+        joints: Option<&[String]>,
+        control: ArmControl,
+        err: &dyn Fn(&str, String) -> EnvError,
+    ) -> Result<Self, EnvError> {
         let ee_link = end_effector_index(&description, end_effector, err)?;
         let actuated = actuated_joints(&description, joints, err)?;
         let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
@@ -168,7 +192,7 @@ impl Arm {
             _ => {}
         }
         let path = description.path.clone();
-        let mut sim = Simulation::new(description, params)
+        let mut sim = Simulation::with_surroundings(description, surroundings, params)
             .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
         if let ArmControl::Position { servos } = &control {
             for (&i, s) in actuated.iter().zip(servos) {
@@ -194,6 +218,11 @@ impl Arm {
     /// The simulation.
     pub fn simulation(&self) -> &Simulation {
         &self.sim
+    }
+
+    /// The simulation, to move objects (the arm's own state goes through [`Arm::set_state`]).
+    pub(crate) fn simulation_mut(&mut self) -> &mut Simulation {
+        &mut self.sim
     }
 
     /// Whether every joint position and velocity is finite.

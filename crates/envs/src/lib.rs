@@ -24,6 +24,7 @@ mod env;
 pub mod golden;
 mod pendulum;
 mod pool;
+mod push;
 mod pusher;
 mod reach;
 mod reacher;
@@ -41,6 +42,7 @@ pub use env::{
 };
 pub use pendulum::*;
 pub use pool::{MAX_THREADS, WorkerPool};
+pub use push::{PUSH_POSE_MARGIN, PushSpec};
 pub use pusher::*;
 pub use reach::{
     ControlKind, REACH_DEFAULT_SUCCESS_THRESHOLD, Reach, ReachSpec, embedded_asset,

@@ -117,6 +117,8 @@ pub struct ReachSpec {
     pub sac_v_reward_scale: f64,
     /// The spec file and the robot file, with their text as loaded.
     pub sources: Vec<SourceFile>,
+    /// The object, table and goal region of a push task (`kind = "push"`); `None` for reach.
+    pub push: Option<crate::push::PushSpec>,
 }
 
 /// Keys a spec file may hold; every one but `id`, `summary`, `kind` and `[sac]` can also be
@@ -150,13 +152,17 @@ const KEYS: &[&str] = &[
     "sac_v_reward_scale",
 ];
 
-struct Reader<'a> {
+pub(crate) struct Reader<'a> {
     source: &'a str,
     table: &'a toml::Table,
 }
 
 impl Reader<'_> {
-    fn bad(&self, key: &str, message: impl Into<String>) -> EnvError {
+    pub(crate) fn has(&self, key: &str) -> bool {
+        self.table.contains_key(key)
+    }
+
+    pub(crate) fn bad(&self, key: &str, message: impl Into<String>) -> EnvError {
         EnvError::BadSpec {
             source_name: self.source.to_string(),
             key: key.to_string(),
@@ -164,7 +170,7 @@ impl Reader<'_> {
         }
     }
 
-    fn string(&self, key: &str) -> Result<Option<String>, EnvError> {
+    pub(crate) fn string(&self, key: &str) -> Result<Option<String>, EnvError> {
         match self.table.get(key) {
             None => Ok(None),
             Some(toml::Value::String(s)) => Ok(Some(s.clone())),
@@ -177,7 +183,7 @@ impl Reader<'_> {
             .ok_or_else(|| self.bad(key, format!("missing: expected {what}")))
     }
 
-    fn number(&self, key: &str) -> Result<Option<f64>, EnvError> {
+    pub(crate) fn number(&self, key: &str) -> Result<Option<f64>, EnvError> {
         let v = match self.table.get(key) {
             None => return Ok(None),
             Some(toml::Value::Float(f)) if f.is_finite() => *f,
@@ -233,7 +239,7 @@ impl Reader<'_> {
         }
     }
 
-    fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>, EnvError> {
+    pub(crate) fn numbers(&self, key: &str) -> Result<Option<Vec<f64>>, EnvError> {
         match self.table.get(key) {
             None => Ok(None),
             Some(toml::Value::Array(a)) => a
@@ -256,7 +262,7 @@ impl Reader<'_> {
         }
     }
 
-    fn vec3(&self, key: &str) -> Result<Option<[f64; 3]>, EnvError> {
+    pub(crate) fn vec3(&self, key: &str) -> Result<Option<[f64; 3]>, EnvError> {
         match self.numbers(key)? {
             None => Ok(None),
             Some(v) if v.len() == 3 => Ok(Some([v[0], v[1], v[2]])),
@@ -421,16 +427,21 @@ fn parse_spec_from(
         key: key.to_string(),
         message,
     };
+    let known = |k: &str| KEYS.contains(&k) || crate::push::PUSH_KEYS.contains(&k);
     for k in table.keys() {
-        if !KEYS.contains(&k.as_str()) {
+        if !known(k) {
             return Err(bad(
                 k,
-                format!("unknown key (expected one of: {})", KEYS.join(", ")),
+                format!(
+                    "unknown key (expected one of: {}; a push task adds: {})",
+                    KEYS.join(", "),
+                    crate::push::PUSH_KEYS.join(", ")
+                ),
             ));
         }
     }
     for (k, v) in params {
-        if matches!(k.as_str(), "id" | "summary" | "kind" | "sac") || !KEYS.contains(&k.as_str()) {
+        if matches!(k.as_str(), "id" | "summary" | "kind" | "sac") || !known(k) {
             return Err(bad(
                 &format!("[env] {k}"),
                 format!(
@@ -449,14 +460,30 @@ fn parse_spec_from(
         source: &source_name,
         table: &table,
     };
-    if let Some(kind) = r.string("kind")?
-        && kind != "reach"
-    {
+    let push_kind = match r.string("kind")?.as_deref() {
+        None | Some("reach") => false,
+        Some("push") => true,
+        Some(kind) => {
+            return Err(r.bad(
+                "kind",
+                format!("is \"{kind}\": expected \"reach\" or \"push\""),
+            ));
+        }
+    };
+    if !push_kind && let Some(k) = crate::push::PUSH_KEYS.iter().find(|k| r.has(k)) {
+        return Err(r.bad(k, "applies to kind = \"push\" only"));
+    }
+    if push_kind && let Some(k) = ["goal_box_min", "goal_box_max"].iter().find(|k| r.has(k)) {
         return Err(r.bad(
-            "kind",
-            format!("is \"{kind}\": expected \"reach\" (the only task kind)"),
+            k,
+            "applies to kind = \"reach\": a push task's goal is a region on the table (goal_min, goal_max)",
         ));
     }
+    let push = if push_kind {
+        Some(crate::push::parse(&r)?)
+    } else {
+        None
+    };
     let id = r.required_string("id", "the env's id, such as \"reach-myarm\"")?;
     if id.is_empty() || id.contains(char::is_whitespace) {
         return Err(r.bad("id", format!("is \"{id}\": expected a name without spaces")));
@@ -643,9 +670,16 @@ fn parse_spec_from(
     let start_noise = r.ranged("start_noise", 0.1, (0.0, REACH_MAX_COORDINATE), false)?;
     let ctrl_weight = r.ranged("ctrl_weight", 0.0, (0.0, 1e6), false)?;
     let spec = ReachSpec {
-        summary: r
-            .string("summary")?
-            .unwrap_or_else(|| format!("reach a goal with {end_effector} of {}", description.name)),
+        summary: r.string("summary")?.unwrap_or_else(|| {
+            if push.is_some() {
+                format!(
+                    "push an object to a goal with {end_effector} of {}",
+                    description.name
+                )
+            } else {
+                format!("reach a goal with {end_effector} of {}", description.name)
+            }
+        }),
         id,
         source: source_name.clone(),
         ee_offset: r.coordinates3("ee_offset")?.unwrap_or([0.0; 3]),
@@ -678,6 +712,7 @@ fn parse_spec_from(
             SourceFile::new("spec", source_name.clone(), text),
             robot_file,
         ],
+        push,
     };
     // Build one copy now, so that every error shows at load time, and check the goal box.
     let mut probe = Reach::new(Arc::new(spec.clone()))?;
@@ -700,6 +735,9 @@ fn parse_spec_from(
             ));
         }
     }
+    if let Some(p) = &spec.push {
+        probe.check_push(p, &r)?;
+    }
     Ok(spec)
 }
 
@@ -712,7 +750,8 @@ impl ReachSpec {
             .movable_joints()
             .map(|j| if j.kind == JointKind::Prismatic { 1 } else { 2 })
             .sum();
-        q + self.description.dof() + 9
+        // A push task adds the object's position, orientation and linear velocity.
+        q + self.description.dof() + 9 + if self.push.is_some() { 10 } else { 0 }
     }
 
     /// Every resolved value that defines the task's physics (what a run records).
@@ -762,6 +801,9 @@ impl ReachSpec {
         }
         p.insert("home".into(), list(&self.home));
         p.insert("start_noise".into(), f(self.start_noise));
+        if let Some(push) = &self.push {
+            crate::push::physics(push, &mut p);
+        }
         p
     }
 
@@ -924,8 +966,12 @@ impl Reach {
                     .collect(),
             },
         };
-        let arm = Arm::new(
+        let arm = Arm::with_surroundings(
             spec.description.clone(),
+            spec.push
+                .as_ref()
+                .map(|p| p.surroundings())
+                .unwrap_or_default(),
             params,
             &spec.end_effector,
             spec.ee_offset,
@@ -968,6 +1014,12 @@ impl Reach {
         &self.spec
     }
 
+    /// Writes the observation of the current state (what the last `reset` or `step` returned,
+    /// or what a `restore` put back).
+    pub fn observe_now(&self, obs: &mut [f64]) {
+        self.observe(self.arm.end_effector(), obs);
+    }
+
     /// Distance from the end effector to the goal (m).
     pub fn distance(&self) -> f64 {
         self.distance_to(self.arm.end_effector())
@@ -996,6 +1048,212 @@ impl Reach {
         Ok(self.arm.end_effector())
     }
 
+    /// The pushed object's pose and velocities (push tasks; `None` for reach).
+    pub fn object_state(&self) -> Option<sacsim_sim::ObjectState> {
+        self.spec.push.as_ref().map(|_| self.object())
+    }
+
+    /// The object's state (push tasks).
+    fn object(&self) -> sacsim_sim::ObjectState {
+        self.arm
+            .simulation()
+            .object_state(0)
+            .expect("a push task has its object")
+    }
+
+    /// Checks a push spec on a built copy: the arm reaches over the start and goal regions,
+    /// and the object, wherever in its start region, does not start inside the arm at home.
+    fn check_push(&mut self, p: &crate::push::PushSpec, r: &Reader) -> Result<(), EnvError> {
+        let z = p.table_height + p.half_height();
+        let mut rng = rng_from_seed(0);
+        let samples = (0..4_000)
+            .map(|_| self.sample_reachable(&mut rng))
+            .collect::<Result<Vec<[f64; 3]>, EnvError>>()?;
+        for (min, max, (lo, hi)) in [
+            ("goal_min", "goal_max", p.goal),
+            ("object_start_min", "object_start_max", p.start),
+        ] {
+            let points = [
+                lo,
+                hi,
+                [lo[0], hi[1]],
+                [hi[0], lo[1]],
+                [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0],
+            ];
+            for (k, c) in points.iter().enumerate() {
+                let target = [c[0], c[1], z];
+                let nearest = samples
+                    .iter()
+                    .map(|s| crate::push::dist3(*s, target))
+                    .fold(f64::INFINITY, f64::min);
+                if nearest > 0.1 {
+                    return Err(r.bad(
+                        if k == 1 { max } else { min },
+                        format!(
+                            "the arm cannot reach {target:?} of the region {lo:?} to {hi:?} at the object's height: the nearest of 4000 random end-effector positions is {nearest:.3} m away"
+                        ),
+                    ));
+                }
+            }
+        }
+        let home = self.spec.home.clone();
+        self.arm.set_state(&home, &self.zeros.clone())?;
+        let (lo, hi) = p.start;
+        for (k, c) in [
+            lo,
+            hi,
+            [lo[0], hi[1]],
+            [hi[0], lo[1]],
+            [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0],
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            self.place_object(p, c[0], c[1])?;
+            let zeros = self.zeros.clone();
+            self.arm
+                .simulation_mut()
+                .step(&zeros)
+                .map_err(|e| r.bad("object_start_min", e.to_string()))?;
+            let inside = self.arm.simulation().contacts().into_iter().find(|c| {
+                c.depth > 1e-3
+                    && c.bodies.contains(&sacsim_sim::BodyRef::Object(0))
+                    && c.bodies
+                        .iter()
+                        .any(|b| matches!(b, sacsim_sim::BodyRef::Link(_)))
+            });
+            if let Some(c) = inside {
+                let link = c
+                    .bodies
+                    .iter()
+                    .find_map(|b| match b {
+                        sacsim_sim::BodyRef::Link(i) => {
+                            Some(self.spec.description.links[*i].name.clone())
+                        }
+                        _ => None,
+                    })
+                    .unwrap_or_default();
+                return Err(r.bad(
+                    if k == 1 {
+                        "object_start_max"
+                    } else {
+                        "object_start_min"
+                    },
+                    format!(
+                        "the object at ({:.3}, {:.3}) starts inside the arm's link '{link}' at its home configuration ({:.1} mm deep)",
+                        c.point[0],
+                        c.point[1],
+                        1e3 * c.depth
+                    ),
+                ));
+            }
+            self.arm.set_state(&home, &self.zeros.clone())?;
+        }
+        Ok(())
+    }
+
+    /// What `replay` draws of a push task: the arm, the table's and the goal region's outlines,
+    /// the goal, the object and its trail, and the contact points of the arm while it touches.
+    fn push_scene(&self, p: &crate::push::PushSpec) -> Scene<'_> {
+        let object = self.object().pose.translation;
+        let mut markers = vec![
+            Marker {
+                name: "goal",
+                shape: MarkerShape::Point(self.goal),
+                radius: self.spec.success_threshold as f32,
+                rgba: [0.9, 0.2, 0.2, 0.5],
+                trail: false,
+            },
+            Marker {
+                name: "object",
+                shape: MarkerShape::Point(object),
+                radius: p.footprint() as f32,
+                rgba: [0.2, 0.4, 0.9, 1.0],
+                trail: true,
+            },
+            Marker {
+                name: "end_effector",
+                shape: MarkerShape::Point(self.arm.end_effector()),
+                radius: 0.012,
+                rgba: [0.0, 0.8, 0.6, 1.0],
+                trail: true,
+            },
+        ];
+        let outline = |(lo, hi): ([f64; 2], [f64; 2]), z: f64| {
+            let c = [
+                [lo[0], lo[1], z],
+                [hi[0], lo[1], z],
+                [hi[0], hi[1], z],
+                [lo[0], hi[1], z],
+            ];
+            (0..4).map(move |k| MarkerShape::Segment(c[k], c[(k + 1) % 4]))
+        };
+        let z = p.table_height;
+        for (shape, name) in outline(p.table, z).zip(["table_s", "table_e", "table_n", "table_w"]) {
+            markers.push(Marker {
+                name,
+                shape,
+                radius: 0.005,
+                rgba: [0.47, 0.47, 0.47, 1.0],
+                trail: false,
+            });
+        }
+        for (shape, name) in outline(p.goal, z + 0.001).zip([
+            "goal_region_s",
+            "goal_region_e",
+            "goal_region_n",
+            "goal_region_w",
+        ]) {
+            markers.push(Marker {
+                name,
+                shape,
+                radius: 0.003,
+                rgba: [0.9, 0.2, 0.2, 1.0],
+                trail: false,
+            });
+        }
+        // The arm's contacts, with the object or the table (the object resting on the table is
+        // left out).
+        let contacts: Vec<[f64; 3]> = self
+            .arm
+            .simulation()
+            .contacts()
+            .iter()
+            .filter(|c| {
+                c.depth > -1e-3
+                    && c.bodies
+                        .iter()
+                        .any(|b| matches!(b, sacsim_sim::BodyRef::Link(_)))
+            })
+            .map(|c| c.point)
+            .collect();
+        markers.push(Marker {
+            name: "contacts",
+            shape: MarkerShape::Points(contacts),
+            radius: 0.008,
+            rgba: [1.0, 0.85, 0.0, 1.0],
+            trail: false,
+        });
+        Scene {
+            robot: Some(self.arm.simulation()),
+            markers,
+            series: vec![("object_to_goal", crate::push::dist2(object, self.goal))],
+        }
+    }
+
+    /// Puts the object at rest, upright, at `(x, y)` on the table.
+    fn place_object(&mut self, p: &crate::push::PushSpec, x: f64, y: f64) -> Result<(), EnvError> {
+        let state = sacsim_sim::ObjectState {
+            pose: p.pose_at(x, y),
+            linvel: [0.0; 3],
+            angvel: [0.0; 3],
+        };
+        self.arm
+            .simulation_mut()
+            .set_object_state(0, &state)
+            .map_err(|e| EnvError::BadState(e.to_string()))
+    }
+
     /// Writes the observation, `e` being the current end-effector position.
     fn observe(&self, e: [f64; 3], obs: &mut [f64]) {
         let mut k = 0;
@@ -1019,6 +1277,12 @@ impl Reach {
         for i in 0..3 {
             obs[k + 6 + i] = self.goal[i] - e[i];
         }
+        if self.spec.push.is_some() {
+            let o = self.object();
+            obs[k + 9..k + 12].copy_from_slice(&o.pose.translation);
+            obs[k + 12..k + 16].copy_from_slice(&o.pose.rotation);
+            obs[k + 16..k + 19].copy_from_slice(&o.linvel);
+        }
     }
 }
 
@@ -1032,7 +1296,16 @@ impl Env for Reach {
     }
 
     fn reward_terms(&self) -> &'static [&'static str] {
-        &["reward_dist", "reward_ctrl"]
+        if self.spec.push.is_some() {
+            &[
+                "reward_reach",
+                "reward_push",
+                "reward_success",
+                "reward_ctrl",
+            ]
+        } else {
+            &["reward_dist", "reward_ctrl"]
+        }
     }
 
     fn reset_into(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
@@ -1040,6 +1313,38 @@ impl Env for Reach {
             self.rng = rng_from_seed(s);
         }
         let mut rng = std::mem::replace(&mut self.rng, rng_from_seed(0));
+        if let Some(p) = self.spec.push.clone() {
+            // The goal in its region, the object in its start region at least the minimum
+            // distance away, the arm near home.
+            let (glo, ghi) = p.goal;
+            let z = p.table_height + p.half_height();
+            self.goal = [
+                uniform(&mut rng, glo[0], ghi[0]),
+                uniform(&mut rng, glo[1], ghi[1]),
+                z,
+            ];
+            let (slo, shi) = p.start;
+            let mut at = [0.0; 2];
+            for _ in 0..GOAL_TRIES {
+                at = [
+                    uniform(&mut rng, slo[0], shi[0]),
+                    uniform(&mut rng, slo[1], shi[1]),
+                ];
+                if crate::push::dist2([at[0], at[1], z], self.goal) >= p.goal_min_distance {
+                    break;
+                }
+            }
+            let noise = self.spec.start_noise;
+            for (k, q) in self.scratch.iter_mut().enumerate() {
+                let lim = self.limits[k];
+                *q = (self.spec.home[k] + uniform(&mut rng, -noise, noise)).clamp(lim[0], lim[1]);
+            }
+            self.rng = rng;
+            self.arm.set_state(&self.scratch, &self.zeros)?;
+            self.place_object(&p, at[0], at[1])?;
+            self.observe(self.arm.end_effector(), obs);
+            return Ok(());
+        }
         let mut goal = self.sample_reachable(&mut rng)?;
         if let Some((lo, hi)) = self.spec.goal_box {
             let inside = |p: &[f64; 3]| (0..3).all(|k| p[k] >= lo[k] && p[k] <= hi[k]);
@@ -1098,6 +1403,30 @@ impl Env for Reach {
         }
         // One forward-kinematics read serves the reward and the observation.
         let ee = self.arm.end_effector();
+        if let Some(p) = &self.spec.push {
+            let object = self.object();
+            if !object.pose.translation.iter().all(|v| v.is_finite()) {
+                return Err(EnvError::BadState(format!(
+                    "{}: the object's state became non-finite",
+                    self.spec.id
+                )));
+            }
+            let (reach, push, bonus, success) = p.reward(
+                ee,
+                object.pose.translation,
+                self.goal,
+                self.spec.success_threshold,
+            );
+            let reward_ctrl = -self.spec.ctrl_weight * action.iter().map(|a| a * a).sum::<f64>();
+            terms[..4].copy_from_slice(&[reach, push, bonus, reward_ctrl]);
+            self.observe(ee, obs);
+            return Ok(StepInfo {
+                reward: reach + push + bonus + reward_ctrl,
+                terminated: false,
+                truncated: false,
+                success: Some(success),
+            });
+        }
         let dist = self.distance_to(ee);
         let reward_dist = -dist;
         let reward_ctrl = -self.spec.ctrl_weight * action.iter().map(|a| a * a).sum::<f64>();
@@ -1116,6 +1445,13 @@ impl Env for Reach {
         let mut state = self.arm.q.clone();
         state.extend_from_slice(&self.arm.qd);
         state.extend_from_slice(&self.goal);
+        if self.spec.push.is_some() {
+            let o = self.object();
+            state.extend_from_slice(&o.pose.translation);
+            state.extend_from_slice(&o.pose.rotation);
+            state.extend_from_slice(&o.linvel);
+            state.extend_from_slice(&o.angvel);
+        }
         EnvSnapshot {
             state,
             rng: self.rng.clone(),
@@ -1126,12 +1462,18 @@ impl Env for Reach {
     fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<(), EnvError> {
         let dof = self.arm.dof();
         let s = &snapshot.state;
-        if s.len() != 2 * dof + 3 {
+        let object = if self.spec.push.is_some() { 13 } else { 0 };
+        if s.len() != 2 * dof + 3 + object {
             return Err(EnvError::BadState(format!(
-                "{} snapshot has {} values: expected {} (q, qd, goal)",
+                "{} snapshot has {} values: expected {} (q, qd, goal{})",
                 self.spec.id,
                 s.len(),
-                2 * dof + 3
+                2 * dof + 3 + object,
+                if object > 0 {
+                    ", object position, orientation, linear and angular velocity"
+                } else {
+                    ""
+                }
             )));
         }
         if !s.iter().all(|v| v.is_finite()) {
@@ -1142,6 +1484,21 @@ impl Env for Reach {
         }
         self.arm.set_state(&s[..dof], &s[dof..2 * dof])?;
         self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
+        if object > 0 {
+            let o = &s[2 * dof + 3..];
+            let state = sacsim_sim::ObjectState {
+                pose: sacsim_sim::Transform {
+                    translation: [o[0], o[1], o[2]],
+                    rotation: [o[3], o[4], o[5], o[6]],
+                },
+                linvel: [o[7], o[8], o[9]],
+                angvel: [o[10], o[11], o[12]],
+            };
+            self.arm
+                .simulation_mut()
+                .set_object_state(0, &state)
+                .map_err(|e| EnvError::BadState(e.to_string()))?;
+        }
         self.rng = snapshot.rng.clone();
         Ok(())
     }
@@ -1166,10 +1523,18 @@ impl Env for Reach {
         for prefix in ["ee", "goal", "goal_minus_ee"] {
             names.extend(["x", "y", "z"].map(|c| format!("{prefix}_{c}")));
         }
+        if self.spec.push.is_some() {
+            names.extend(["x", "y", "z"].map(|c| format!("object_{c}")));
+            names.extend(["qx", "qy", "qz", "qw"].map(|c| format!("object_{c}")));
+            names.extend(["vx", "vy", "vz"].map(|c| format!("object_{c}")));
+        }
         names
     }
 
     fn scene(&self) -> Option<Scene<'_>> {
+        if let Some(p) = &self.spec.push {
+            return Some(self.push_scene(p));
+        }
         Some(Scene {
             robot: Some(self.arm.simulation()),
             markers: vec![
