@@ -307,6 +307,7 @@ fn bench_commands_print_json_lines() {
             "pendulum",
             "reacher",
             "pusher",
+            "push-arm7",
             "reach-arm7",
             "reach-planar3"
         ]

@@ -1342,6 +1342,8 @@ impl Env for Reach {
             self.rng = rng;
             self.arm.set_state(&self.scratch, &self.zeros)?;
             self.place_object(&p, at[0], at[1])?;
+            // An episode depends on its seed alone, not on the contacts of the one before.
+            self.arm.simulation_mut().forget_history();
             self.observe(self.arm.end_effector(), obs);
             return Ok(());
         }
@@ -1498,6 +1500,8 @@ impl Env for Reach {
                 .simulation_mut()
                 .set_object_state(0, &state)
                 .map_err(|e| EnvError::BadState(e.to_string()))?;
+            // What follows a restore depends on the snapshot alone, whichever env it lands in.
+            self.arm.simulation_mut().forget_history();
         }
         self.rng = snapshot.rng.clone();
         Ok(())

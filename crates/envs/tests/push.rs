@@ -153,10 +153,25 @@ fn resets_place_the_cube_and_the_goal_in_their_regions() {
         let d = ((x - g[0]).powi(2) + (y - g[1]).powi(2)).sqrt();
         assert!(d >= p.goal_min_distance, "seed {seed}: {d}");
     }
-    // The same seed, the same start.
-    let a = env.reset(Some(4)).unwrap();
-    let b = env.reset(Some(4)).unwrap();
+    // The same seed, the same episode, whatever the env did before (rapier's contact history
+    // is forgotten at every reset).
+    let act =
+        |t: usize| -> Vec<f64> { (0..7).map(|j| ((t * 3 + j) as f64 * 0.29).sin()).collect() };
+    let episode = |env: &mut Reach| {
+        let first = env.reset(Some(4)).unwrap();
+        let steps: Vec<Transition> = (0..30).map(|t| env.step(&act(t)).unwrap()).collect();
+        (first, steps)
+    };
+    let a = episode(&mut env);
+    let b = episode(&mut env);
+    let mut other = Reach::new(Arc::clone(&spec)).unwrap();
+    other.reset(Some(9)).unwrap();
+    for t in 0..20 {
+        other.step(&act(t + 5)).unwrap();
+    }
+    let c = episode(&mut other);
     assert_eq!(a, b);
+    assert_eq!(a, c);
 }
 
 /// The arm collides: a cube thrown at the held wrist at 1 m/s is stopped by it (rapier reports
@@ -200,9 +215,10 @@ fn the_tool_stops_a_cube_sent_at_it() {
 }
 
 /// A snapshot puts the object (and the arm and goal) back exactly: the observation right after
-/// `restore` is the one at the snapshot, bit for bit, in the same env and in a fresh one. (The
-/// steps after it are not yet bit-identical while the cube rests on the table: rapier's contact
-/// cache, its warm-start impulses, is not part of the snapshot.)
+/// `restore` is the one at the snapshot, bit for bit, and the steps after it are the same in the
+/// env it came from and in a fresh one. (They are not yet the steps the env took the first time
+/// from that state: rapier's contact cache, its warm-start impulses, is not part of the
+/// snapshot, and a restore starts without it.)
 #[test]
 fn a_snapshot_restores_the_object() {
     let spec = push_arm7();
@@ -220,13 +236,20 @@ fn a_snapshot_restores_the_object() {
     }
     let mut fresh = Reach::new(Arc::clone(&spec)).unwrap();
     fresh.reset(Some(77)).unwrap();
+    let mut after = Vec::new();
     for e in [&mut env, &mut fresh] {
         e.restore(&snap).unwrap();
         assert_eq!(e.object_state().unwrap(), object);
         let mut again = vec![0.0; obs.len()];
         e.observe_now(&mut again);
         assert_eq!(again, obs);
+        after.push(
+            (20..40)
+                .map(|t| e.step(&act(t)).unwrap())
+                .collect::<Vec<_>>(),
+        );
     }
+    assert_eq!(after[0], after[1]);
     let mut short = snap.clone();
     short.state.truncate(short.state.len() - 1);
     let e = env.restore(&short).unwrap_err().to_string();

@@ -209,6 +209,15 @@ impl Simulation {
         Ok(())
     }
 
+    /// Forgets the engine's history beyond the state: on rapier, the contact pairs and the
+    /// warm-start impulses a step hands to the next (the world is rebuilt around the current
+    /// joint state, servos and objects). What follows then depends only on the state, so an
+    /// episode started this way is the same whatever came before it. Nothing changes for a
+    /// robot that can touch nothing.
+    pub fn forget_history(&mut self) {
+        self.backend.forget_history();
+    }
+
     /// The free objects around the robot, in the order [`Self::object_state`] numbers them.
     pub fn objects(&self) -> &[ObjectInfo] {
         &self.surroundings.objects

@@ -148,6 +148,9 @@ pub(crate) trait Backend: Send + Sync {
     fn set_state(&mut self, q: &[f64], qd: &[f64]);
     /// Advances one timestep with the joint controls held (effort `gear * control`).
     fn step(&mut self, controls: &[f64]);
+    /// Forgets whatever the engine carries from one step to the next beyond the state (rapier's
+    /// contact pairs and their warm-start impulses), keeping the state, servos and objects.
+    fn forget_history(&mut self) {}
     /// World pose of link `index` (file order).
     fn link_pose(&self, index: usize) -> Transform;
     /// World position of a point given in the frame of link `index`.

@@ -346,6 +346,24 @@ impl RapierBackend {
 }
 
 impl Backend for RapierBackend {
+    fn forget_history(&mut self) {
+        if self.owners.is_empty() {
+            // Nothing can touch: there is no contact history to forget.
+            return;
+        }
+        let q = self.q();
+        let mut qd = vec![0.0; self.slots.len()];
+        self.qd_into(&mut qd);
+        let objects: Vec<ObjectState> = (0..self.object_bodies.len())
+            .map(|i| self.object_state_of(i))
+            .collect();
+        self.rebuild_world();
+        self.set_state(&q, &qd);
+        for (i, o) in objects.iter().enumerate() {
+            self.set_object_state_of(i, o);
+        }
+    }
+
     fn dof(&self) -> usize {
         self.slots.len()
     }
