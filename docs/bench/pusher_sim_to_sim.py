@@ -4,9 +4,12 @@ Reads each run folder's newest checkpoint (`model.safetensors` and `state.json`)
 computes the deterministic action as sacsim does (the actor's MLP with ReLU, the first half of
 the last layer's outputs as the mean, `low + (tanh(mean) + 1) / 2 * (high - low)`), and runs
 `--episodes` episodes of `gymnasium.make("Pusher-v5")`, seeded 0, 1, ... Prints one line per
-run and a JSON summary; the sacsim figure beside it comes from `sacsim eval RUN --episodes N`.
+run and a JSON summary. Where the `sacsim` package is importable, the same actor also runs in
+sacsim's own `pusher` from Python on the same seeds, for the figure beside it.
 
     python docs/bench/pusher_sim_to_sim.py --episodes 100 runs/pusher-learn/seed-0 ...
+
+Needs: pip install "gymnasium[mujoco]==1.4.0" (MuJoCo 4.1.0), and the sacsim wheel for the sacsim column.
 """
 
 import argparse
@@ -78,28 +81,57 @@ def main():
     a = p.parse_args()
     env = gymnasium.make("Pusher-v5")
     summary = []
+    # For scale: the policy that does nothing (zero torques), on the same episodes.
+    returns, final_dist, first_dist = [], [], []
+    for ep in range(a.episodes):
+        obs, _ = env.reset(seed=ep)
+        first_dist.append(float(np.linalg.norm(obs[17:20] - obs[20:23])))
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(np.zeros(7))
+            total += r
+            done = term or trunc
+        returns.append(total)
+        final_dist.append(-info["reward_dist"])
+    print(
+        f"zero torques: MuJoCo Pusher-v5 mean return {np.mean(returns):.2f} over {a.episodes} episodes, "
+        f"mean object-goal distance at the start {np.mean(first_dist):.4f} m, at the end {np.mean(final_dist):.4f} m",
+        flush=True,
+    )
+    try:
+        import sacsim  # the same actor in sacsim's own pusher, from Python, on the same seeds
+
+        ours = sacsim.make("pusher")
+    except ImportError:
+        ours = None
     for run in a.runs:
         ckpt = newest_checkpoint(run)
         actor = Actor(ckpt)
-        returns, final_dist = [], []
-        for ep in range(a.episodes):
-            obs, _ = env.reset(seed=ep)
-            total, done = 0.0, False
-            while not done:
-                obs, r, term, trunc, info = env.step(actor(obs))
-                total += r
-                done = term or trunc
-            returns.append(total)
-            final_dist.append(-info["reward_dist"])
-        m = float(np.mean(returns))
-        d = float(np.mean(final_dist))
-        print(
-            f"{run}: {os.path.basename(ckpt)}: MuJoCo Pusher-v5 mean return {m:.2f} "
-            f"(std {np.std(returns):.2f}) over {a.episodes} episodes, "
-            f"mean final object-goal distance {d:.4f} m",
-            flush=True,
-        )
-        summary.append({"run": run, "checkpoint": ckpt, "mujoco_mean_return": m, "mujoco_final_distance": d})
+        row = {"run": run, "checkpoint": ckpt}
+        for name, e in [("mujoco", env), ("sacsim", ours)]:
+            if e is None:
+                continue
+            returns, final_dist = [], []
+            for ep in range(a.episodes):
+                obs, _ = e.reset(seed=ep)
+                total, done = 0.0, False
+                while not done:
+                    obs, r, term, trunc, info = e.step(actor(obs))
+                    total += r
+                    done = term or trunc
+                returns.append(total)
+                final_dist.append(-info["reward_dist"])
+            m = float(np.mean(returns))
+            d = float(np.mean(final_dist))
+            print(
+                f"{run}: {os.path.basename(ckpt)}: {name} mean return {m:.2f} "
+                f"(std {np.std(returns):.2f}) over {a.episodes} episodes, "
+                f"mean final object-goal distance {d:.4f} m",
+                flush=True,
+            )
+            row[f"{name}_mean_return"] = m
+            row[f"{name}_final_distance"] = d
+        summary.append(row)
     print(json.dumps({"gymnasium": gymnasium.__version__, "runs": summary}))
 
 
