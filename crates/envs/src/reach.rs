@@ -888,6 +888,17 @@ pub(crate) fn shipped_registrations() -> Vec<Registration> {
         .collect()
 }
 
+/// A region's corners `min`, `max`, the two others, and its centre: where a push spec is probed.
+fn region_points(lo: [f64; 2], hi: [f64; 2]) -> [[f64; 2]; 5] {
+    [
+        lo,
+        hi,
+        [lo[0], hi[1]],
+        [hi[0], lo[1]],
+        [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0],
+    ]
+}
+
 /// Reach a goal position with an arm's end effector: the task of an env spec file.
 ///
 /// **Observation** (in this order): for each movable joint in file order `cos q, sin q`
@@ -1073,14 +1084,7 @@ impl Reach {
             ("goal_min", "goal_max", p.goal),
             ("object_start_min", "object_start_max", p.start),
         ] {
-            let points = [
-                lo,
-                hi,
-                [lo[0], hi[1]],
-                [hi[0], lo[1]],
-                [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0],
-            ];
-            for (k, c) in points.iter().enumerate() {
+            for (k, c) in region_points(lo, hi).iter().enumerate() {
                 let target = [c[0], c[1], z];
                 let nearest = samples
                     .iter()
@@ -1099,16 +1103,7 @@ impl Reach {
         let home = self.spec.home.clone();
         self.arm.set_state(&home, &self.zeros.clone())?;
         let (lo, hi) = p.start;
-        for (k, c) in [
-            lo,
-            hi,
-            [lo[0], hi[1]],
-            [hi[0], lo[1]],
-            [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0],
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (k, c) in region_points(lo, hi).into_iter().enumerate() {
             self.place_object(p, c[0], c[1])?;
             let zeros = self.zeros.clone();
             self.arm
@@ -1171,13 +1166,7 @@ impl Reach {
                 rgba: [0.2, 0.4, 0.9, 1.0],
                 trail: true,
             },
-            Marker {
-                name: "end_effector",
-                shape: MarkerShape::Point(self.arm.end_effector()),
-                radius: 0.012,
-                rgba: [0.0, 0.8, 0.6, 1.0],
-                trail: true,
-            },
+            self.end_effector_marker(),
         ];
         let outline = |(lo, hi): ([f64; 2], [f64; 2]), z: f64| {
             let c = [
@@ -1238,6 +1227,17 @@ impl Reach {
             robot: Some(self.arm.simulation()),
             markers,
             series: vec![("object_to_goal", crate::push::dist2(object, self.goal))],
+        }
+    }
+
+    /// The end effector with its trail, as `replay` draws it.
+    fn end_effector_marker(&self) -> Marker {
+        Marker {
+            name: "end_effector",
+            shape: MarkerShape::Point(self.arm.end_effector()),
+            radius: 0.012,
+            rgba: [0.0, 0.8, 0.6, 1.0],
+            trail: true,
         }
     }
 
@@ -1549,13 +1549,7 @@ impl Env for Reach {
                     rgba: [0.9, 0.2, 0.2, 0.8],
                     trail: false,
                 },
-                Marker {
-                    name: "end_effector",
-                    shape: MarkerShape::Point(self.arm.end_effector()),
-                    radius: 0.012,
-                    rgba: [0.0, 0.8, 0.6, 1.0],
-                    trail: true,
-                },
+                self.end_effector_marker(),
             ],
             series: vec![("distance", self.distance())],
         })
