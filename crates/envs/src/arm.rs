@@ -291,6 +291,20 @@ impl Arm {
         Ok(())
     }
 
+    /// Puts back the engine's history of a snapshot ([`Simulation::restore_history`]), its state
+    /// included; `false` (nothing changed) for one of another robot, scene or parameters.
+    pub fn restore_history(
+        &mut self,
+        history: &sacsim_sim::EngineHistory,
+    ) -> Result<bool, EnvError> {
+        let restored = self
+            .sim
+            .restore_history(history)
+            .map_err(|e| EnvError::BadState(e.to_string()))?;
+        self.read_state();
+        Ok(restored)
+    }
+
     fn read_state(&mut self) {
         self.sim.q_into(&mut self.q);
         self.sim.qd_into(&mut self.qd);

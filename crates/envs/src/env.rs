@@ -109,6 +109,13 @@ pub struct EnvSnapshot {
     pub rng: crate::SimRng,
     /// Steps taken in the current episode (set by [`TimeLimit`]).
     pub elapsed: u64,
+    /// What the physics engine carries from one step to the next beyond `state`
+    /// ([`sacsim_sim::Simulation::history`]: rapier's contact pairs and warm-start impulses,
+    /// where something can touch), so a restored env steps on bit for bit. `None` where the
+    /// state is everything (and in snapshots saved before it existed: such a restore starts
+    /// the contacts afresh).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub engine: Option<sacsim_sim::EngineHistory>,
 }
 
 /// One step's full outcome, for callers that prefer owned values.

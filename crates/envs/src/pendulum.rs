@@ -185,6 +185,7 @@ impl Env for Pendulum {
             state: vec![self.theta, self.theta_dot],
             rng: self.rng.clone(),
             elapsed: 0,
+            engine: None,
         }
     }
 

@@ -27,6 +27,7 @@ pub(crate) const PUSH_KEYS: &[&str] = &[
     "goal_min",
     "goal_max",
     "reach_threshold",
+    "ee_radius",
     "success_bonus",
 ];
 
@@ -59,6 +60,10 @@ pub struct PushSpec {
     pub goal: ([f64; 2], [f64; 2]),
     /// The end effector counts as behind the object within this distance of the push pose (m).
     pub reach_threshold: f64,
+    /// The radius of the end effector's contact surface around its point (m): a tool sphere's
+    /// radius. The push pose keeps that much more room behind the object's face, and sits at
+    /// least that high above the table, so the pose is one the end effector can take.
+    pub ee_radius: f64,
     /// Reward added on every step that is a success.
     pub success_bonus: f64,
 }
@@ -139,7 +144,8 @@ impl PushSpec {
             && (0..2).all(|k| p[k] >= lo[k] && p[k] <= hi[k])
     }
 
-    /// The push pose: behind the object's face opposite the goal, at the object's height.
+    /// The push pose: `PUSH_POSE_MARGIN` plus `ee_radius` behind the object's face opposite the
+    /// goal, at the object's height or `ee_radius` above the table, whichever is higher.
     pub fn push_pose(&self, object: [f64; 3], goal: [f64; 3]) -> [f64; 3] {
         let (dx, dy) = (goal[0] - object[0], goal[1] - object[1]);
         let n = (dx * dx + dy * dy).sqrt();
@@ -148,8 +154,9 @@ impl PushSpec {
         } else {
             [1.0, 0.0]
         };
-        let back = self.extent_along(d) + PUSH_POSE_MARGIN;
-        [object[0] - d[0] * back, object[1] - d[1] * back, object[2]]
+        let back = self.extent_along(d) + PUSH_POSE_MARGIN + self.ee_radius;
+        let z = object[2].max(self.table_height + self.ee_radius);
+        [object[0] - d[0] * back, object[1] - d[1] * back, z]
     }
 
     /// The staged reward terms `(reward_reach, reward_push, reward_success, success)` with the
@@ -297,6 +304,16 @@ pub(crate) fn parse(r: &Reader) -> Result<PushSpec, EnvError> {
         table_friction,
         goal,
         reach_threshold: positive("reach_threshold", Some(0.03), 10.0)?,
+        ee_radius: match r.number("ee_radius")? {
+            None => 0.0,
+            Some(v) if (0.0..=10.0).contains(&v) => v,
+            Some(v) => {
+                return Err(r.bad(
+                    "ee_radius",
+                    format!("is {v}: expected a radius in [0, 10] m"),
+                ));
+            }
+        },
         success_bonus: r.number("success_bonus")?.unwrap_or(1.0),
     };
     if !(0.0..=1e3).contains(&spec.goal_min_distance) {
@@ -395,5 +412,6 @@ pub(crate) fn physics(p: &PushSpec, out: &mut crate::EnvParams) {
     out.insert("goal_min".into(), list(&p.goal.0));
     out.insert("goal_max".into(), list(&p.goal.1));
     out.insert("reach_threshold".into(), f(p.reach_threshold));
+    out.insert("ee_radius".into(), f(p.ee_radius));
     out.insert("success_bonus".into(), f(p.success_bonus));
 }

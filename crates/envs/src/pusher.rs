@@ -367,6 +367,7 @@ impl Env for Pusher {
             state: self.q.iter().chain(&self.qd).copied().collect(),
             rng: self.rng.clone(),
             elapsed: 0,
+            engine: self.sim.history(),
         }
     }
 
@@ -380,6 +381,29 @@ impl Env for Pusher {
             )));
         }
         self.set_state(&s[..PUSHER_NV], &s[PUSHER_NV..])?;
+        // The engine's history where the snapshot has one that agrees with its state (a caller
+        // may edit the state): the contact pairs and warm-start impulses the next step reads, so
+        // the steps continue bit for bit.
+        if let Some(h) = &snapshot.engine
+            && self
+                .sim
+                .restore_history(h)
+                .map_err(|e| EnvError::BadState(format!("pusher: {e}")))?
+        {
+            self.read_state();
+            let agrees = self
+                .q
+                .iter()
+                .chain(&self.qd)
+                .zip(s)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            if agrees {
+                self.touching = self.arm_touches_object();
+            } else {
+                self.set_state(&s[..PUSHER_NV], &s[PUSHER_NV..])?;
+                self.sim.forget_history();
+            }
+        }
         self.rng = snapshot.rng.clone();
         Ok(())
     }

@@ -1065,6 +1065,45 @@ impl Reach {
     }
 
     /// The object's state (push tasks).
+    /// The snapshot's state: q, qd, the goal, then (push) the object's position, orientation,
+    /// linear and angular velocity.
+    fn state_vector(&self) -> Vec<f64> {
+        let mut state = self.arm.q.clone();
+        state.extend_from_slice(&self.arm.qd);
+        state.extend_from_slice(&self.goal);
+        if self.spec.push.is_some() {
+            let o = self.object();
+            state.extend_from_slice(&o.pose.translation);
+            state.extend_from_slice(&o.pose.rotation);
+            state.extend_from_slice(&o.linvel);
+            state.extend_from_slice(&o.angvel);
+        }
+        state
+    }
+
+    /// Puts a [`Self::state_vector`] (checked: its length and finite values) into the env.
+    fn put_state(&mut self, s: &[f64]) -> Result<(), EnvError> {
+        let dof = self.arm.dof();
+        self.arm.set_state(&s[..dof], &s[dof..2 * dof])?;
+        self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
+        if self.spec.push.is_some() {
+            let o = &s[2 * dof + 3..];
+            let state = sacsim_sim::ObjectState {
+                pose: sacsim_sim::Transform {
+                    translation: [o[0], o[1], o[2]],
+                    rotation: [o[3], o[4], o[5], o[6]],
+                },
+                linvel: [o[7], o[8], o[9]],
+                angvel: [o[10], o[11], o[12]],
+            };
+            self.arm
+                .simulation_mut()
+                .set_object_state(0, &state)
+                .map_err(|e| EnvError::BadState(e.to_string()))?;
+        }
+        Ok(())
+    }
+
     fn object(&self) -> sacsim_sim::ObjectState {
         self.arm
             .simulation()
@@ -1444,20 +1483,11 @@ impl Env for Reach {
     }
 
     fn snapshot(&self) -> EnvSnapshot {
-        let mut state = self.arm.q.clone();
-        state.extend_from_slice(&self.arm.qd);
-        state.extend_from_slice(&self.goal);
-        if self.spec.push.is_some() {
-            let o = self.object();
-            state.extend_from_slice(&o.pose.translation);
-            state.extend_from_slice(&o.pose.rotation);
-            state.extend_from_slice(&o.linvel);
-            state.extend_from_slice(&o.angvel);
-        }
         EnvSnapshot {
-            state,
+            state: self.state_vector(),
             rng: self.rng.clone(),
             elapsed: 0,
+            engine: self.arm.simulation().history(),
         }
     }
 
@@ -1484,24 +1514,31 @@ impl Env for Reach {
                 self.spec.id
             )));
         }
-        self.arm.set_state(&s[..dof], &s[dof..2 * dof])?;
-        self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
+        self.put_state(s)?;
         if object > 0 {
-            let o = &s[2 * dof + 3..];
-            let state = sacsim_sim::ObjectState {
-                pose: sacsim_sim::Transform {
-                    translation: [o[0], o[1], o[2]],
-                    rotation: [o[3], o[4], o[5], o[6]],
-                },
-                linvel: [o[7], o[8], o[9]],
-                angvel: [o[10], o[11], o[12]],
+            // What follows a restore depends on the snapshot alone, whichever env it lands in:
+            // the engine's history where the snapshot has one that agrees with its state (then
+            // the steps continue bit for bit), else the state alone (a snapshot saved before
+            // histories, or one whose state a caller edited), the contacts started afresh.
+            let restored = match &snapshot.engine {
+                Some(h) => self.arm.restore_history(h).map_err(|e| match e {
+                    EnvError::BadState(m) => EnvError::BadState(format!("{}: {m}", self.spec.id)),
+                    other => other,
+                })?,
+                None => false,
             };
-            self.arm
-                .simulation_mut()
-                .set_object_state(0, &state)
-                .map_err(|e| EnvError::BadState(e.to_string()))?;
-            // What follows a restore depends on the snapshot alone, whichever env it lands in.
-            self.arm.simulation_mut().forget_history();
+            let agrees = restored
+                && self
+                    .state_vector()
+                    .iter()
+                    .zip(s)
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
+            if !agrees {
+                if restored {
+                    self.put_state(s)?;
+                }
+                self.arm.simulation_mut().forget_history();
+            }
         }
         self.rng = snapshot.rng.clone();
         Ok(())

@@ -386,6 +386,7 @@ impl Env for Reacher {
             ],
             rng: self.rng.clone(),
             elapsed: 0,
+            engine: self.simulation().history(),
         }
     }
 

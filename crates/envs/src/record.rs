@@ -42,15 +42,7 @@ impl SourceFile {
     }
 }
 
-/// FNV-1a (64 bit) of `bytes`, as 16 hex digits: the content hash of checkpoints and records.
-pub fn fnv1a64(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+pub use sacsim_sim::fnv1a64;
 
 /// One file of an [`EnvRecord`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -56,6 +56,7 @@ fn checker_catches_a_broken_env() {
                 state: vec![self.0 as f64],
                 rng: rng_from_seed(0),
                 elapsed: 0,
+                engine: None,
             }
         }
         fn restore(&mut self, s: &EnvSnapshot) -> Result<(), EnvError> {

@@ -87,7 +87,11 @@ fn the_reward_is_staged() {
     let object = [0.6, 0.0, 0.02];
     let goal = [0.75, 0.0, 0.02];
     let behind = p.push_pose(object, goal);
-    assert!((behind[0] - (0.6 - 0.02 - PUSH_POSE_MARGIN)).abs() < 1e-12);
+    // Room for the 3 cm tool sphere behind the face, its centre no lower than its radius above
+    // the table: a pose the tool can take.
+    assert_eq!(p.ee_radius, 0.03);
+    assert!((behind[0] - (0.6 - 0.02 - PUSH_POSE_MARGIN - 0.03)).abs() < 1e-12);
+    assert_eq!((behind[1], behind[2]), (0.0, 0.03));
     let (reach, push, bonus, success) = p.reward(behind, object, goal, 0.05);
     assert_eq!(reach, 1.0);
     assert!((push - (1.0 - (5.0f64 * 0.15).tanh())).abs() < 1e-12);
@@ -215,10 +219,10 @@ fn the_tool_stops_a_cube_sent_at_it() {
 }
 
 /// A snapshot puts the object (and the arm and goal) back exactly: the observation right after
-/// `restore` is the one at the snapshot, bit for bit, and the steps after it are the same in the
-/// env it came from and in a fresh one. (They are not yet the steps the env took the first time
-/// from that state: rapier's contact cache, its warm-start impulses, is not part of the
-/// snapshot, and a restore starts without it.)
+/// `restore` is the one at the snapshot, bit for bit, and the steps after it are the steps the
+/// env took the first time from that state, in the env it came from and in a fresh one. (The
+/// snapshot keeps rapier's contact pairs and warm-start impulses: without them the cube resting
+/// on the table would answer the next steps differently in the last bits.)
 #[test]
 fn a_snapshot_restores_the_object() {
     let spec = push_arm7();
@@ -230,26 +234,34 @@ fn a_snapshot_restores_the_object() {
         obs = env.step(&act(t)).unwrap().obs;
     }
     let snap = env.snapshot();
+    assert!(
+        snap.engine.is_some(),
+        "a push task's snapshot keeps rapier's history"
+    );
     let object = env.object_state().unwrap();
-    for t in 10..20 {
-        env.step(&act(t)).unwrap();
-    }
+    let first: Vec<_> = (10..40).map(|t| env.step(&act(t)).unwrap()).collect();
     let mut fresh = Reach::new(Arc::clone(&spec)).unwrap();
     fresh.reset(Some(77)).unwrap();
-    let mut after = Vec::new();
     for e in [&mut env, &mut fresh] {
         e.restore(&snap).unwrap();
         assert_eq!(e.object_state().unwrap(), object);
         let mut again = vec![0.0; obs.len()];
         e.observe_now(&mut again);
         assert_eq!(again, obs);
-        after.push(
-            (20..40)
-                .map(|t| e.step(&act(t)).unwrap())
-                .collect::<Vec<_>>(),
+        let after: Vec<_> = (10..40).map(|t| e.step(&act(t)).unwrap()).collect();
+        assert_eq!(
+            after, first,
+            "the steps after a restore are those taken the first time"
         );
     }
-    assert_eq!(after[0], after[1]);
+    // Without the history (a snapshot saved before it existed), the state alone: the same
+    // observation, the contacts started afresh.
+    let mut old = snap.clone();
+    old.engine = None;
+    fresh.restore(&old).unwrap();
+    let mut again = vec![0.0; obs.len()];
+    fresh.observe_now(&mut again);
+    assert_eq!(again, obs);
     let mut short = snap.clone();
     short.state.truncate(short.state.len() - 1);
     let e = env.restore(&short).unwrap_err().to_string();
@@ -266,21 +278,21 @@ fn bad_push_specs_are_refused_naming_the_key() {
     let cases = [
         (
             with(
-                "object_start_min = [0.55, -0.15]",
-                "object_start_min = [0.1, -0.15]",
+                "object_start_min = [0.52, -0.1]",
+                "object_start_min = [0.1, -0.1]",
             ),
             "object_start_min",
             "off the table",
         ),
         (
-            with("goal_max = [0.8, 0.3]", "goal_max = [0.8, 0.7]"),
+            with("goal_max = [0.8, 0.15]", "goal_max = [0.8, 0.7]"),
             "goal_max",
             "off the table",
         ),
         (
             with("table_max = [1.0, 0.5]\n", "table_max = [3.0, 0.5]\n").replacen(
-                "goal_max = [0.8, 0.3]",
-                "goal_max = [2.9, 0.3]",
+                "goal_max = [0.8, 0.15]",
+                "goal_max = [2.9, 0.15]",
                 1,
             ),
             "goal_max",
@@ -315,12 +327,12 @@ fn bad_push_specs_are_refused_naming_the_key() {
             // The table raised to the tool: the cube starts where the tool is.
             with("table_height = 0.0", "table_height = 0.1")
                 .replacen(
-                    "object_start_min = [0.55, -0.15]",
+                    "object_start_min = [0.52, -0.1]",
                     "object_start_min = [0.4, -0.05]",
                     1,
                 )
                 .replacen(
-                    "object_start_max = [0.65, 0.15]",
+                    "object_start_max = [0.6, 0.1]",
                     "object_start_max = [0.5, 0.05]",
                     1,
                 ),

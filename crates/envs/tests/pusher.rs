@@ -197,6 +197,49 @@ fn a_snapshot_restores_state_and_resets() {
     assert_eq!(run(&mut other), first);
 }
 
+/// Mid-push, the arm touching the object, a snapshot keeps rapier's contact history: an env
+/// restored from it takes the steps the first one took, bit for bit; from the state alone it
+/// does not (else this shows nothing).
+#[test]
+fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
+    let file = cases();
+    let case = file
+        .cases
+        .iter()
+        .find(|c| c.kind == "scripted")
+        .expect("a pushing case");
+    let mut env = Pusher::new(PusherOptions::default()).unwrap();
+    env.set_state(&case.initial_qpos, &case.initial_qvel)
+        .unwrap();
+    let mut k = 0;
+    while !env.touching() {
+        env.step_unchecked(&case.actions[k]).unwrap();
+        k += 1;
+        assert!(
+            k < case.actions.len(),
+            "the scripted case never touched the object"
+        );
+    }
+    let snap = env.snapshot();
+    assert!(snap.engine.is_some());
+    let run = |env: &mut Pusher| -> Vec<u64> {
+        let mut out = Vec::new();
+        for a in &case.actions[k..] {
+            env.step_unchecked(a).unwrap();
+            out.extend(env.qpos().iter().chain(&env.qvel()).map(|v| v.to_bits()));
+        }
+        out
+    };
+    let first = run(&mut env);
+    let mut other = Pusher::new(PusherOptions::default()).unwrap();
+    other.restore(&snap).unwrap();
+    assert_eq!(run(&mut other), first, "restored with the history");
+    let mut alone = snap.clone();
+    alone.engine = None;
+    other.restore(&alone).unwrap();
+    assert_ne!(run(&mut other), first, "the state alone");
+}
+
 /// While the arm touches the object its scene shows the contact points, near the object; at the
 /// start, when the arm touches nothing, none (the object's rest on the table is not drawn).
 #[test]

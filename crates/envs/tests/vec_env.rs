@@ -155,6 +155,7 @@ impl Env for Failing {
             state: vec![],
             rng: rng_from_seed(0),
             elapsed: 0,
+            engine: None,
         }
     }
     fn restore(&mut self, _s: &EnvSnapshot) -> Result<(), EnvError> {

@@ -63,6 +63,7 @@ impl Env for Drift {
             state: vec![self.x],
             rng: self.rng.clone(),
             elapsed: 0,
+            engine: None,
         }
     }
     fn restore(&mut self, s: &EnvSnapshot) -> Result<(), EnvError> {

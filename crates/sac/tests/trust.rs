@@ -1,6 +1,6 @@
 //! The promises the README and ARCHITECTURE.md make about training, each checked where it can
 //! break: byte-identical resume (fractional update ratio, mid-episode, wrapped replay, both
-//! built-in envs, both variants), the update schedule, the actor and target intervals, Polyak
+//! built-in envs, both variants, and the envs where things touch), the update schedule, the actor and target intervals, Polyak
 //! averaging, termination without bootstrap, reward scale, fixed temperature, divergence
 //! without panics, and the entropy target's default.
 
@@ -135,6 +135,49 @@ fn resume_is_byte_identical_for_both_envs_and_variants() {
             }
             let _ = std::fs::remove_dir_all(&straight_dir);
         }
+    }
+}
+
+/// The same promise for the envs where things touch (Pusher-v5, and the push task of
+/// `push-arm7`): a checkpoint keeps rapier's history beyond the state (contact pairs and their
+/// warm-start impulses, which the object resting on its table always has), so a run resumed
+/// mid-episode, mid-contact, ends byte-identical to one never interrupted.
+#[test]
+fn resume_is_byte_identical_where_things_touch() {
+    for env in ["pusher", "push-arm7"] {
+        let c = small_builtin(env, Variant::Sac);
+        let run = RunConfig {
+            env: EnvConfig::id(env),
+            sac: c.clone(),
+        };
+        let straight_dir = tempdir(&format!("straight-{env}"));
+        let mut straight = Trainer::new(run.clone(), 2).unwrap();
+        let mut straight_rows = Rows::default();
+        straight.run(u64::MAX, &mut straight_rows).unwrap();
+        let want = files(&straight.save_checkpoint(&straight_dir).unwrap());
+        for split in [151, 163] {
+            let dir = tempdir(&format!("split-{env}-{split}"));
+            let mut first = Trainer::new(run.clone(), 2).unwrap();
+            let mut rows = Rows::default();
+            first.run(split, &mut rows).unwrap();
+            let ck = first.save_checkpoint(&dir).unwrap();
+            let state = std::fs::read_to_string(ck.join("state.json")).unwrap();
+            assert!(
+                state.contains("\"engine\""),
+                "{env}: the checkpoint keeps the engine's history"
+            );
+            drop(first);
+            let mut resumed = Trainer::load_checkpoint(&ck, 1, None).unwrap();
+            resumed.run(u64::MAX, &mut rows).unwrap();
+            let got = files(&resumed.save_checkpoint(&dir).unwrap());
+            for (g, w) in got.iter().zip(&want) {
+                assert!(g.1 == w.1, "{env}, split at {split}: {} differs", g.0);
+            }
+            assert_eq!(got.len(), want.len());
+            assert_eq!(rows.0, straight_rows.0, "{env}, split at {split}: metrics");
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        let _ = std::fs::remove_dir_all(&straight_dir);
     }
 }
 
@@ -389,6 +432,7 @@ impl Env for Terminating {
             state: vec![self.t as f64],
             rng: sacsim_envs::rng_from_seed(0),
             elapsed: 0,
+            engine: None,
         }
     }
     fn restore(&mut self, s: &EnvSnapshot) -> Result<(), EnvError> {
@@ -667,6 +711,7 @@ fn target_entropy_defaults_to_minus_the_action_dimension() {
                 state: vec![],
                 rng: sacsim_envs::rng_from_seed(0),
                 elapsed: 0,
+                engine: None,
             }
         }
         fn restore(&mut self, _s: &EnvSnapshot) -> Result<(), EnvError> {

@@ -228,6 +228,14 @@ pub enum SimError {
         /// How many objects there are.
         count: usize,
     },
+    /// An engine history that cannot be read back (a truncated or corrupted snapshot).
+    #[error("engine history ({bytes} bytes): {message}")]
+    BadHistory {
+        /// Its length.
+        bytes: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// Simulation parameters out of range.
     #[error("simulation parameter {field} is {value}: expected {expected}")]
     BadParameter {

@@ -48,6 +48,7 @@
 mod description;
 pub mod engine;
 mod error;
+mod history;
 mod math;
 mod mesh;
 mod mjcf;
@@ -60,6 +61,7 @@ pub use description::{
 };
 pub use engine::EngineKind;
 pub use error::{SimError, UrdfError};
+pub use history::{EngineHistory, fnv1a64};
 pub use mjcf::is_mjcf;
 pub use simulation::{Engine, PositionServo, SimParameters, Simulation};
 pub use surroundings::{

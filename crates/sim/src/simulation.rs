@@ -218,6 +218,24 @@ impl Simulation {
         self.backend.forget_history();
     }
 
+    /// What the engine carries from one step to the next beyond the state ([`Self::q`],
+    /// [`Self::qd`], servo targets and objects): on rapier with collision geometry, its whole
+    /// world (contact pairs and their warm-start impulses, the broad-phase tree, the islands).
+    /// `None` where the state is everything: the chain engine, and rapier when nothing can
+    /// touch. A snapshot that keeps it and [`Self::restore_history`] continue bit for bit.
+    pub fn history(&self) -> Option<crate::EngineHistory> {
+        self.backend.history().map(crate::EngineHistory::from_bytes)
+    }
+
+    /// Puts back a [`Self::history`], the state it was taken in included, so the steps after it
+    /// are bit-identical to those that followed it. `Ok(false)`, nothing changed, for a history
+    /// taken from a simulation of another robot, scene or parameters (the caller then sets the
+    /// state, and what follows depends on the state alone); [`SimError::BadHistory`] for bytes
+    /// that do not decode.
+    pub fn restore_history(&mut self, history: &crate::EngineHistory) -> Result<bool, SimError> {
+        self.backend.restore_history(&history.bytes)
+    }
+
     /// The free objects around the robot, in the order [`Self::object_state`] numbers them.
     pub fn objects(&self) -> &[ObjectInfo] {
         &self.surroundings.objects

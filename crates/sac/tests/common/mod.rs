@@ -89,6 +89,7 @@ impl Env for PointEnv {
             state: vec![self.pos[0], self.pos[1], self.goal[0], self.goal[1]],
             rng: self.rng.clone(),
             elapsed: 0,
+            engine: None,
         }
     }
     fn restore(&mut self, s: &EnvSnapshot) -> Result<(), EnvError> {

@@ -151,6 +151,18 @@ pub(crate) trait Backend: Send + Sync {
     /// Forgets whatever the engine carries from one step to the next beyond the state (rapier's
     /// contact pairs and their warm-start impulses), keeping the state, servos and objects.
     fn forget_history(&mut self) {}
+    /// What the engine carries from one step to the next beyond the state, as bytes, or `None`
+    /// where the state is everything (the chain engine; rapier with nothing that can touch).
+    fn history(&self) -> Option<Vec<u8>> {
+        None
+    }
+    /// Puts back what [`Self::history`] returned, state included, so the steps after it are
+    /// bit-identical to those that followed it. `Ok(false)`, the backend untouched, for a history
+    /// written by a world of another robot, scene or parameters; an error for bytes that do not
+    /// decode.
+    fn restore_history(&mut self, _bytes: &[u8]) -> Result<bool, SimError> {
+        Ok(false)
+    }
     /// World pose of link `index` (file order).
     fn link_pose(&self, index: usize) -> Transform;
     /// World position of a point given in the frame of link `index`.

@@ -248,6 +248,14 @@ impl RapierBackend {
         backend
     }
 
+    /// FNV-1a of the world this backend's robot, surroundings and parameters build, before any
+    /// task's servo or step: a history from another robot, scene or parameters has another.
+    fn build_fingerprint(&self) -> u64 {
+        let fresh = RapierBackend::new(&self.description, &self.surroundings, &self.params);
+        let bytes = bincode::serialize(&fresh.world).expect("a rapier world serialises");
+        crate::history::fnv1a64_u64(&bytes)
+    }
+
     fn multibody(&self) -> Option<&Multibody> {
         self.multibody
             .and_then(|h| self.world.multibody_joints.get(h))
@@ -362,6 +370,56 @@ impl Backend for RapierBackend {
         for (i, o) in objects.iter().enumerate() {
             self.set_object_state_of(i, o);
         }
+    }
+
+    fn history(&self) -> Option<Vec<u8>> {
+        if self.owners.is_empty() {
+            // Nothing can touch: the state is everything the next step reads.
+            return None;
+        }
+        let mut bytes = self.build_fingerprint().to_le_bytes().to_vec();
+        bincode::serialize_into(&mut bytes, &self.world).expect("a rapier world serialises");
+        Some(bytes)
+    }
+
+    fn restore_history(&mut self, bytes: &[u8]) -> Result<bool, SimError> {
+        let bad = |message: String| SimError::BadHistory {
+            bytes: bytes.len(),
+            message,
+        };
+        let Some((fingerprint, world)) = bytes.split_first_chunk::<8>() else {
+            return Err(bad("shorter than its 8-byte fingerprint".into()));
+        };
+        let mut world: PhysicsWorld = bincode::deserialize(world)
+            .map_err(|e| bad(format!("not a rapier world of this build: {e}")))?;
+        if self.owners.is_empty() || u64::from_le_bytes(*fingerprint) != self.build_fingerprint() {
+            return Ok(false);
+        }
+        // The servos are the task's settings, not history: keep this simulation's gains and
+        // the saved targets.
+        if let (Some(h), Some(mine)) = (self.multibody, self.multibody()) {
+            let (saved, _) = world
+                .multibody_joints
+                .get_mut(h)
+                .ok_or_else(|| bad("its world has no multibody where this one has".into()))?;
+            for s in &self.slots {
+                let mut data = mine
+                    .link(s.link)
+                    .expect("link of this multibody")
+                    .joint
+                    .data;
+                let link = saved
+                    .link_mut(s.link)
+                    .ok_or_else(|| bad(format!("its multibody has no link {}", s.link)))?;
+                for (m, old) in data.motors.iter_mut().zip(&link.joint.data.motors) {
+                    m.target_pos = old.target_pos;
+                    m.target_vel = old.target_vel;
+                }
+                link.joint.data = data;
+            }
+        }
+        self.world = world;
+        Ok(true)
     }
 
     fn dof(&self) -> usize {
