@@ -4,7 +4,7 @@
 //! reference to rounding, and the dynamics stay within the figures `bench fidelity` reports.
 
 use sacsim_envs::{
-    Env, EnvParams, PUSHER_RESET_MIN_DISTANCE, PUSHER_SLIDE_ORIGIN, Pusher, PusherFile,
+    Env, EnvParams, PUSHER_RESET_MIN_DISTANCE, PUSHER_SLIDE_ORIGIN, Pusher, PusherCase, PusherFile,
     PusherOptions, make, pusher_fidelity, rollout_pusher,
 };
 
@@ -197,20 +197,25 @@ fn a_snapshot_restores_state_and_resets() {
     assert_eq!(run(&mut other), first);
 }
 
-/// Mid-push, the arm touching the object, a snapshot keeps rapier's contact history: an env
-/// restored from it takes the steps the first one took, bit for bit; from the state alone it
-/// does not (else this shows nothing).
-#[test]
-fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
-    let file = cases();
-    let case = file
+/// The first recorded case that pushes the object, and a Pusher at its initial state.
+fn first_pushing_case() -> (PusherCase, Pusher) {
+    let case = cases()
         .cases
-        .iter()
+        .into_iter()
         .find(|c| c.kind == "scripted")
         .expect("a pushing case");
     let mut env = Pusher::new(PusherOptions::default()).unwrap();
     env.set_state(&case.initial_qpos, &case.initial_qvel)
         .unwrap();
+    (case, env)
+}
+
+/// Mid-push, the arm touching the object, a snapshot keeps rapier's contact history: an env
+/// restored from it takes the steps the first one took, bit for bit; from the state alone it
+/// does not (else this shows nothing).
+#[test]
+fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
+    let (case, mut env) = first_pushing_case();
     let mut k = 0;
     while !env.touching() {
         env.step_unchecked(&case.actions[k]).unwrap();
@@ -244,15 +249,7 @@ fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
 /// start, when the arm touches nothing, none (the object's rest on the table is not drawn).
 #[test]
 fn the_scene_draws_the_contacts_while_the_arm_touches_the_object() {
-    let file = cases();
-    let case = file
-        .cases
-        .iter()
-        .find(|c| c.kind == "scripted")
-        .expect("a pushing case");
-    let mut env = Pusher::new(PusherOptions::default()).unwrap();
-    env.set_state(&case.initial_qpos, &case.initial_qvel)
-        .unwrap();
+    let (case, mut env) = first_pushing_case();
     let contacts = |env: &Pusher| -> Vec<[f64; 3]> {
         let scene = env.scene().unwrap();
         let m = scene
