@@ -15,10 +15,13 @@ pub enum ArmControl {
         scale: Vec<f64>,
     },
     /// `target_i = low_i + (clip(a_i, -1, 1) + 1) / 2 * (high_i - low_i)`, tracked by the joint's
-    /// implicit PD servo.
+    /// implicit PD servo. `[low_i, high_i]` is the joint's range, or the narrower one `ranges`
+    /// gives (as ManiSkill's joint-position controllers take a `lower` and `upper`).
     Position {
         /// Per actuated joint.
         servos: Vec<PositionServo>,
+        /// Per actuated joint, the target range the action maps onto (`None`: the joint limits).
+        ranges: Option<Vec<[f64; 2]>>,
     },
 }
 
@@ -109,7 +112,7 @@ pub struct Arm {
     ee_link: usize,
     ee_offset: [f64; 3],
     control: ArmControl,
-    /// Position range of each actuated joint (position control).
+    /// The range the action maps onto, per actuated joint (position control).
     ranges: Vec<[f64; 2]>,
     /// Per DoF: the simulation's input of this step (efforts or targets).
     input: Vec<f64>,
@@ -158,7 +161,7 @@ impl Arm {
         let ee_link = end_effector_index(&description, end_effector, err)?;
         let actuated = actuated_joints(&description, joints, err)?;
         let movable: Vec<&sacsim_sim::JointInfo> = description.movable_joints().collect();
-        let ranges: Vec<[f64; 2]> = actuated
+        let mut ranges: Vec<[f64; 2]> = actuated
             .iter()
             .map(|&i| [movable[i].lower, movable[i].upper])
             .collect();
@@ -169,7 +172,10 @@ impl Arm {
                     format!("{} scales for {} joints", scale.len(), actuated.len()),
                 ));
             }
-            ArmControl::Position { servos } => {
+            ArmControl::Position {
+                servos,
+                ranges: narrower,
+            } => {
                 if servos.len() != actuated.len() {
                     return Err(err(
                         "control",
@@ -188,13 +194,37 @@ impl Arm {
                         ));
                     }
                 }
+                if let Some(narrower) = narrower {
+                    if narrower.len() != actuated.len() {
+                        return Err(err(
+                            "target_min",
+                            format!(
+                                "{} target ranges for {} joints",
+                                narrower.len(),
+                                actuated.len()
+                            ),
+                        ));
+                    }
+                    for ((&i, r), n) in actuated.iter().zip(&mut ranges).zip(narrower) {
+                        if !(n[0] >= r[0] && n[1] <= r[1] && n[0] < n[1]) {
+                            return Err(err(
+                                "target_min",
+                                format!(
+                                    "joint '{}': the target range [{}, {}] is not a range inside its limits [{}, {}]",
+                                    movable[i].name, n[0], n[1], r[0], r[1]
+                                ),
+                            ));
+                        }
+                        *r = *n;
+                    }
+                }
             }
             _ => {}
         }
         let path = description.path.clone();
         let mut sim = Simulation::with_surroundings(description, surroundings, params)
             .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
-        if let ArmControl::Position { servos } = &control {
+        if let ArmControl::Position { servos, .. } = &control {
             for (&i, s) in actuated.iter().zip(servos) {
                 sim.set_position_servo(i, Some(*s))
                     .map_err(|e| err("stiffness", e.to_string()))?;
@@ -228,6 +258,18 @@ impl Arm {
     /// Whether every joint position and velocity is finite.
     pub fn state_is_finite(&self) -> bool {
         self.q.iter().chain(&self.qd).all(|v| v.is_finite())
+    }
+
+    /// Per movable joint, the range its control can put it in: the joint's limits, narrowed to
+    /// the target range of an actuated joint under position control.
+    pub fn commanded_limits(&self) -> Vec<[f64; 2]> {
+        let mut limits = self.joint_limits();
+        if let ArmControl::Position { .. } = self.control {
+            for (&i, r) in self.actuated.iter().zip(&self.ranges) {
+                limits[i] = *r;
+            }
+        }
+        limits
     }
 
     /// Names of the actuated joints, in action order.

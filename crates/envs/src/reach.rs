@@ -88,6 +88,9 @@ pub struct ReachSpec {
     pub stiffness: Vec<f64>,
     /// Servo damping per actuated joint (position control).
     pub damping: Vec<f64>,
+    /// The range `[target_min, target_max]` the action maps onto, per actuated joint (position
+    /// control; `None`: the joint limits).
+    pub targets: Option<Vec<[f64; 2]>>,
     /// Physics step (s).
     pub dt: f64,
     /// Substeps per physics step (rapier's solver substeps, or the chain engine's RK4 steps).
@@ -136,6 +139,8 @@ const KEYS: &[&str] = &[
     "control",
     "stiffness",
     "damping",
+    "target_min",
+    "target_max",
     "dt",
     "substeps",
     "engine",
@@ -564,7 +569,7 @@ fn parse_spec_from(
     let n = actuated.len();
     let (stiffness, damping) = match control {
         ControlKind::Torque => {
-            for key in ["stiffness", "damping"] {
+            for key in ["stiffness", "damping", "target_min", "target_max"] {
                 if table.contains_key(key) {
                     return Err(r.bad(key, "applies to control = \"position\" only"));
                 }
@@ -601,6 +606,46 @@ fn parse_spec_from(
                 return Err(r.bad("damping", format!("holds {v}: expected values >= 0")));
             }
             (kp, kd)
+        }
+    };
+    let targets = match (r.per_joint("target_min", n)?, r.per_joint("target_max", n)?) {
+        (None, None) => None,
+        (Some(lo), Some(hi)) => {
+            let mut ranges = Vec::with_capacity(n);
+            for ((l, h), j) in lo.iter().zip(&hi).zip(&actuated) {
+                if !(*l >= j.lower && *l < *h) {
+                    return Err(r.bad(
+                        "target_min",
+                        format!(
+                            "joint '{}' at {l}: expected a value in its limits [{}, {}] and below target_max {h}",
+                            j.name, j.lower, j.upper
+                        ),
+                    ));
+                }
+                if *h > j.upper {
+                    return Err(r.bad(
+                        "target_max",
+                        format!(
+                            "joint '{}' at {h}: expected a value in its limits [{}, {}]",
+                            j.name, j.lower, j.upper
+                        ),
+                    ));
+                }
+                ranges.push([*l, *h]);
+            }
+            Some(ranges)
+        }
+        (Some(_), None) => {
+            return Err(r.bad(
+                "target_max",
+                "missing: target_min and target_max go together",
+            ));
+        }
+        (None, Some(_)) => {
+            return Err(r.bad(
+                "target_min",
+                "missing: target_min and target_max go together",
+            ));
         }
     };
     let home = match r.numbers("home")? {
@@ -687,6 +732,7 @@ fn parse_spec_from(
         control,
         stiffness,
         damping,
+        targets,
         dt: r.ranged("dt", 0.01, REACH_DT_RANGE, false)?,
         substeps: r.count("substeps", 2, REACH_MAX_REPEAT)?,
         engine,
@@ -779,6 +825,12 @@ impl ReachSpec {
         if self.control == ControlKind::Position {
             p.insert("stiffness".into(), list(&self.stiffness));
             p.insert("damping".into(), list(&self.damping));
+            if let Some(t) = &self.targets {
+                let lo: Vec<f64> = t.iter().map(|r| r[0]).collect();
+                let hi: Vec<f64> = t.iter().map(|r| r[1]).collect();
+                p.insert("target_min".into(), list(&lo));
+                p.insert("target_max".into(), list(&hi));
+            }
         }
         p.insert("dt".into(), f(self.dt));
         p.insert(
@@ -922,6 +974,8 @@ pub struct Reach {
     arm: Arm,
     kinds: Vec<JointKind>,
     limits: Vec<[f64; 2]>,
+    /// Where the control can put each joint: the joint limits, or the target ranges.
+    commanded: Vec<[f64; 2]>,
     goal: [f64; 3],
     rng: SimRng,
     scratch: Vec<f64>,
@@ -966,6 +1020,7 @@ impl Reach {
                     .collect(),
             },
             ControlKind::Position => ArmControl::Position {
+                ranges: spec.targets.clone(),
                 servos: actuated
                     .iter()
                     .enumerate()
@@ -992,12 +1047,14 @@ impl Reach {
         )?;
         let kinds = arm.joint_kinds();
         let limits = arm.joint_limits();
+        let commanded = arm.commanded_limits();
         let dof = arm.dof();
         let mut env = Reach {
             observation_space: BoxSpace::uniform(spec.obs_dim(), f64::NEG_INFINITY, f64::INFINITY),
             action_space: BoxSpace::uniform(spec.act_dim(), -1.0, 1.0),
             kinds,
             limits,
+            commanded,
             goal: [0.0; 3],
             rng: rng_from_seed(0),
             scratch: vec![0.0; dof],
@@ -1044,10 +1101,10 @@ impl Reach {
         .sqrt()
     }
 
-    /// The end effector at uniformly random joint positions (moves the arm; callers set the
-    /// state afterwards).
+    /// The end effector at uniformly random joint positions within the range the control can
+    /// put them in (moves the arm; callers set the state afterwards).
     fn sample_reachable(&mut self, rng: &mut SimRng) -> Result<[f64; 3], EnvError> {
-        for (q, lim) in self.scratch.iter_mut().zip(&self.limits) {
+        for (q, lim) in self.scratch.iter_mut().zip(&self.commanded) {
             let (lo, hi) = if lim[0].is_finite() && lim[1].is_finite() {
                 (lim[0], lim[1])
             } else {

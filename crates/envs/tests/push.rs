@@ -26,10 +26,10 @@ fn push_arm7() -> Arc<ReachSpec> {
 }
 
 /// The action that holds the arm at `home` under position control (the target's fraction of
-/// each joint's range).
+/// each joint's target range).
 fn hold(env: &Reach, home: &[f64]) -> Vec<f64> {
     env.arm()
-        .joint_limits()
+        .commanded_limits()
         .iter()
         .zip(home)
         .map(|(l, h)| 2.0 * (h - l[0]) / (l[1] - l[0]) - 1.0)

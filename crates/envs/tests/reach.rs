@@ -161,6 +161,124 @@ fn position_control_tracks_the_target_in_the_joint_range() {
     }
 }
 
+/// `target_min` and `target_max`: position control maps the action onto that box of targets
+/// instead of the joint ranges, goals are drawn where those targets put the end effector, and a
+/// range outside the limits, upside down, half given, or given for torque control is refused
+/// naming the key.
+#[test]
+fn position_control_maps_the_action_onto_the_target_range() {
+    let list = |v: &[f64]| toml::Value::Array(v.iter().map(|x| toml::Value::Float(*x)).collect());
+    let lo = [-0.5, 0.2, -0.3, -1.8, -0.4, -0.2, -0.1];
+    let hi = [0.5, 1.2, 0.3, -0.6, 0.4, 1.0, 0.1];
+    let spec = Arc::new(spec_of(
+        "reach-arm7",
+        &param(&[
+            ("gravity", toml::Value::Boolean(false)),
+            ("target_min", list(&lo)),
+            ("target_max", list(&hi)),
+        ]),
+    ));
+    assert_eq!(spec.targets.as_ref().unwrap()[3], [lo[3], hi[3]]);
+    let mut env = Reach::new(Arc::clone(&spec)).unwrap();
+    env.reset(Some(1)).unwrap();
+    let a = [0.3, -0.2, 0.5, -0.6, 1.0, -1.0, -0.9];
+    for _ in 0..100 {
+        env.step(&a).unwrap();
+    }
+    let q = env.arm().simulation().q();
+    for j in 0..7 {
+        let target = lo[j] + (a[j] + 1.0) / 2.0 * (hi[j] - lo[j]);
+        assert!(
+            (q[j] - target).abs() < 2e-3,
+            "joint {j}: q {} target {target}",
+            q[j]
+        );
+    }
+    // The physics a run records names the range.
+    let physics = &spec.physics();
+    assert_eq!(physics.get("target_min"), Some(&list(&lo)));
+    assert_eq!(physics.get("target_max"), Some(&list(&hi)));
+    // Goals are drawn where the targets can put the end effector: on the planar arm, with every
+    // link within [-0.2, 0.8] rad of the x axis, every goal's bearing is in that cone (over the
+    // joint ranges most would not be).
+    let spec = Arc::new(spec_of(
+        "reach-planar3",
+        &param(&[
+            ("control", toml::Value::String("position".into())),
+            ("stiffness", toml::Value::Float(50.0)),
+            ("damping", toml::Value::Float(5.0)),
+            ("target_min", list(&[-0.2, 0.0, 0.0])),
+            ("target_max", list(&[0.2, 0.3, 0.3])),
+        ]),
+    ));
+    let mut planar = Reach::new(spec).unwrap();
+    for seed in 0..200 {
+        planar.reset(Some(seed)).unwrap();
+        let g = planar.goal();
+        let bearing = g[1].atan2(g[0]);
+        assert!(
+            (-0.2 - 1e-9..=0.8 + 1e-9).contains(&bearing),
+            "seed {seed}: goal {g:?} at bearing {bearing} outside the targets' cone"
+        );
+    }
+    // Refusals.
+    let mut wide = lo;
+    wide[1] = -2.5;
+    let upside = {
+        let mut h = hi;
+        h[0] = lo[0];
+        h
+    };
+    type Case<'a> = (Vec<(&'a str, toml::Value)>, &'a str, &'a str);
+    let cases: [Case; 5] = [
+        (
+            vec![("target_min", list(&wide)), ("target_max", list(&hi))],
+            "target_min",
+            "a2",
+        ),
+        (
+            vec![("target_min", list(&lo)), ("target_max", list(&upside))],
+            "target_min",
+            "below target_max",
+        ),
+        (
+            vec![
+                ("target_min", list(&lo)),
+                ("target_max", list(&[0.0, 2.5, 0.0, 0.0, 0.0, 0.0, 0.0])),
+            ],
+            "target_max",
+            "limits",
+        ),
+        (vec![("target_min", list(&lo))], "target_max", "go together"),
+        (
+            vec![
+                ("control", toml::Value::String("torque".into())),
+                ("stiffness", toml::Value::Float(1.0)),
+                ("target_min", list(&lo)),
+                ("target_max", list(&hi)),
+            ],
+            "",
+            "position",
+        ),
+    ];
+    for (pairs, key, what) in cases {
+        let path = "assets/envs/reach-arm7.toml";
+        let e = match parse_spec(
+            embedded_asset(path).unwrap(),
+            Path::new(path),
+            &param(&pairs),
+            true,
+        ) {
+            Ok(_) => panic!("{pairs:?}: expected an error about {key} ({what})"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains(key) && e.contains(what),
+            "{pairs:?}: expected an error about {key} ({what}): {e}"
+        );
+    }
+}
+
 /// Torque control: the action is the fraction of the joint's effort limit.
 #[test]
 fn torque_control_scales_the_action_by_the_effort_limit() {
