@@ -13,6 +13,9 @@ use serde_json::json;
 
 use crate::cli::{BenchArgs, BenchWhat, parse_seeds};
 
+/// The file `bench learn --save-runs` writes beside each kept run: its final evaluation and curve.
+pub const BENCH_LEARN_RECORD: &str = "bench_learn.json";
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).expect("finite timings"));
     let n = v.len();
@@ -407,32 +410,37 @@ fn bench_learn(args: &BenchArgs) -> Result<()> {
         if let Some(f) = first {
             times.push(f.2);
         }
+        let record = json!({
+            "env": id, "seed": seed, "criterion": criterion, "solved": passed,
+            "threshold": if by_success { None } else { Some(threshold) },
+            "success_target": if by_success { Some(target) } else { None },
+            "final_eval_return": big.mean(), "final_success_rate": rate,
+            "final_mean_distance": final_dist, "final_episodes": n,
+            "final_eval_seed": sacsim_envs::derive_seed(seed, 99),
+            "last_eval_10": last.map(|p| p.1), "last_eval_10_success": last.and_then(|p| p.3),
+            "first_step_meeting_criterion": first.map(|f| f.0),
+            "seconds_to_criterion": first.map(|f| f.2),
+            "seconds_total": total, "env_steps": steps_done,
+            "curve": curve.points.iter().map(|p| json!([p.0, p.1, p.3])).collect::<Vec<_>>(),
+        });
+        if let Some(dir) = save_dir(seed) {
+            // The final evaluation beside the run it judged, so a kept run carries its figure.
+            let mut text = serde_json::to_string_pretty(&record)?;
+            text.push('\n');
+            sacsim_sac::run_folder::write_atomic(&dir.join(BENCH_LEARN_RECORD), text.as_bytes())?;
+        }
         if args.json {
-            println!(
-                "{}",
-                json!({
-                    "env": id, "seed": seed, "criterion": criterion, "solved": passed,
-                    "threshold": if by_success { None } else { Some(threshold) },
-                    "success_target": if by_success { Some(target) } else { None },
-                    "final_eval_return": big.mean(), "final_success_rate": rate,
-                    "final_mean_distance": final_dist, "final_episodes": n,
-                    "last_eval_10": last.map(|p| p.1), "last_eval_10_success": last.and_then(|p| p.3),
-                    "first_step_meeting_criterion": first.map(|f| f.0),
-                    "seconds_to_criterion": first.map(|f| f.2),
-                    "seconds_total": total, "env_steps": steps_done,
-                    "curve": curve.points.iter().map(|p| json!([p.0, p.1, p.3])).collect::<Vec<_>>(),
-                })
-            );
+            println!("{record}");
         } else {
-            let outcome = match (rate, final_dist) {
-                (Some(r), Some(d)) => format!(
-                    "success {:.1}%, mean final distance {:.4} m, mean return {:.2}",
-                    100.0 * r,
-                    d,
-                    big.mean()
-                ),
-                _ => format!("mean return {:.2}", big.mean()),
-            };
+            let mut outcome = Vec::new();
+            if let Some(r) = rate {
+                outcome.push(format!("success {:.1}%", 100.0 * r));
+            }
+            if let Some(d) = final_dist {
+                outcome.push(format!("mean final distance {d:.4} m"));
+            }
+            outcome.push(format!("mean return {:.2}", big.mean()));
+            let outcome = outcome.join(", ");
             println!(
                 "seed {seed}: {} (final policy over {n} episodes: {outcome}); first 10-episode eval meeting it: {}; total {total:.1}s for {steps_done} steps",
                 if passed { "SOLVED" } else { "NOT SOLVED" },

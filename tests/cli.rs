@@ -1081,3 +1081,78 @@ fn reacher_run_folders_of_every_format_keep_their_engine() {
         assert!(e.contains("engine") && e.contains(engine), "{e}");
     }
 }
+
+#[test]
+fn bench_learn_prints_and_keeps_each_seeds_final_success_rate() {
+    // reach-planar3 has a success criterion and no `reward_dist` term: the per-seed line must
+    // still say its success rate, and the kept run must hold it.
+    let tmp = TempDir::new("bench-learn");
+    let runs = tmp.path().join("runs");
+    let runs_arg = runs.to_str().unwrap();
+    let args = [
+        "bench",
+        "learn",
+        "--env",
+        "reach-planar3",
+        "--seeds",
+        "0-1",
+        "--success-rate",
+        "0.5",
+        "--final-episodes",
+        "4",
+        "--threads",
+        "1",
+        "--set",
+        "total_steps=400",
+        "--set",
+        "learning_starts=200",
+        "--set",
+        "hidden=16,16",
+        "--set",
+        "batch_size=32",
+        "--set",
+        "eval_interval=200",
+        "--set",
+        "eval_episodes=2",
+        "--save-runs",
+        runs_arg,
+    ];
+    let out = ok(tmp.path(), &args);
+    for seed in [0u64, 1] {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("seed {seed}: ")))
+            .unwrap_or_else(|| panic!("no line for seed {seed}:\n{out}"));
+        let shown: f64 = line
+            .split("success ")
+            .nth(1)
+            .and_then(|s| s.split('%').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("seed {seed}'s line names no success rate: {line}"));
+        let record: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(runs.join(format!("seed-{seed}/bench_learn.json"))).unwrap(),
+        )
+        .unwrap();
+        let rate = record["final_success_rate"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&rate), "{record}");
+        // 4 episodes: the rate is a multiple of 25%, printed to one decimal.
+        assert_eq!(
+            format!("{:.1}", 100.0 * rate),
+            format!("{shown:.1}"),
+            "{line}"
+        );
+        assert_eq!(record["seed"], seed);
+        assert_eq!(record["final_episodes"], 4);
+        assert_eq!(record["env_steps"], 400);
+        assert_eq!(record["solved"], rate >= 0.5);
+        assert!(runs.join(format!("seed-{seed}/config.toml")).is_file());
+    }
+    // A second run into the same folder is refused, and the kept runs are untouched.
+    let before = snapshot(&runs);
+    let err = fails(tmp.path(), &args);
+    assert!(
+        err.contains("--save-runs") && err.contains("exists"),
+        "{err}"
+    );
+    assert_eq!(snapshot(&runs), before);
+}

@@ -1199,8 +1199,8 @@ impl Reach {
         let home = self.spec.home.clone();
         self.arm.set_state(&home, &self.zeros.clone())?;
         let (lo, hi) = p.start;
-        for (k, c) in region_points(lo, hi).into_iter().enumerate() {
-            self.place_object(p, c[0], c[1])?;
+        for (k, at) in region_points(lo, hi).into_iter().enumerate() {
+            self.place_object(p, at[0], at[1])?;
             let zeros = self.zeros.clone();
             self.arm
                 .simulation_mut()
@@ -1232,8 +1232,8 @@ impl Reach {
                     },
                     format!(
                         "the object at ({:.3}, {:.3}) starts inside the arm's link '{link}' at its home configuration ({:.1} mm deep)",
-                        c.point[0],
-                        c.point[1],
+                        at[0],
+                        at[1],
                         1e3 * c.depth
                     ),
                 ));

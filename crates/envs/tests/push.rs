@@ -108,27 +108,88 @@ fn the_reward_is_staged() {
 }
 
 /// The cube left alone on the table for 10 s (the arm held at home, not touching it) moves under
-/// 1 mm and stays upright.
+/// 1 mm and stays upright (and still so after 20 s).
 #[test]
 fn the_cube_left_alone_on_the_table_stays_put() {
-    let spec = push_arm7();
+    stays_put_for_10_s(push_arm7());
+}
+
+/// push-arm7 with a cylinder (2 cm radius, 2 cm half height) in place of the cube.
+fn push_arm7_cylinder() -> Arc<ReachSpec> {
+    let from = "object_shape = \"box\"\nobject_half_extents = [0.02, 0.02, 0.02]\n";
+    assert!(spec_text().contains(from));
+    let text = spec_text().replacen(
+        from,
+        "object_shape = \"cylinder\"\nobject_radius = 0.02\nobject_half_height = 0.02\n",
+        1,
+    );
+    Arc::new(spec_with(&text).unwrap())
+}
+
+/// The object may be a cylinder: it is the one the spec names (its shape in the scene and in
+/// the run's physics record), it stands on the table at its half height after every reset,
+/// left alone for 10 s it moves under 1 mm and stays upright, and the tool stops it.
+#[test]
+fn a_cylinder_stands_still_and_is_stopped_by_the_tool() {
+    let spec = push_arm7_cylinder();
+    let p = spec.push.clone().unwrap();
+    assert_eq!(
+        p.object_shape,
+        sacsim_sim::Shape::Cylinder {
+            radius: 0.02,
+            half_height: 0.02
+        }
+    );
+    let physics = spec.physics();
+    assert_eq!(
+        physics.get("object_shape").and_then(|v| v.as_str()),
+        Some("cylinder"),
+        "{physics:?}"
+    );
+    assert_eq!(
+        physics.get("object_radius").and_then(|v| v.as_float()),
+        Some(0.02)
+    );
+    let mut env = Reach::new(Arc::clone(&spec)).unwrap();
+    for seed in 0..50 {
+        env.reset(Some(seed)).unwrap();
+        let z = env.object_state().unwrap().pose.translation[2];
+        assert!((z - 0.02).abs() < 1e-7, "seed {seed}: on the table at {z}");
+    }
+    stays_put_for_10_s(Arc::clone(&spec));
+    tool_stops_the_object_sent_at_it(spec);
+}
+
+fn stays_put_for_10_s(spec: Arc<ReachSpec>) {
     let mut env = Reach::new(Arc::clone(&spec)).unwrap();
     env.reset(Some(11)).unwrap();
     let start = env.object_state().unwrap();
     let a = hold(&env, &spec.home);
-    for _ in 0..500 {
-        env.step(&a).unwrap();
+    let steps = (10.0 / (spec.dt * spec.action_repeat as f64)).round() as usize;
+    assert_eq!(steps, 250);
+    // The bar's 10 s, and 10 s more.
+    for seconds in [10, 20] {
+        for _ in 0..steps {
+            env.step(&a).unwrap();
+        }
+        let end = env.object_state().unwrap();
+        let moved = (0..3)
+            .map(|k| (end.pose.translation[k] - start.pose.translation[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            moved < 1e-3,
+            "moved {moved} m in {seconds} s: {start:?} -> {end:?}"
+        );
+        // Upright: its z axis still points up.
+        let [x, y, _, _] = end.pose.rotation;
+        let up_z = 1.0 - 2.0 * (x * x + y * y);
+        assert!(
+            up_z > 0.9999,
+            "tilted after {seconds} s: {:?}",
+            end.pose.rotation
+        );
     }
-    let end = env.object_state().unwrap();
-    let moved = (0..3)
-        .map(|k| (end.pose.translation[k] - start.pose.translation[k]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    assert!(moved < 1e-3, "moved {moved} m: {start:?} -> {end:?}");
-    // Upright: its z axis still points up.
-    let [x, y, _, _] = end.pose.rotation;
-    let up_z = 1.0 - 2.0 * (x * x + y * y);
-    assert!(up_z > 0.9999, "tilted: {:?}", end.pose.rotation);
 }
 
 #[test]
@@ -182,7 +243,10 @@ fn resets_place_the_cube_and_the_goal_in_their_regions() {
 /// the arm-cube contact), where it would fly 10 cm on.
 #[test]
 fn the_tool_stops_a_cube_sent_at_it() {
-    let spec = push_arm7();
+    tool_stops_the_object_sent_at_it(push_arm7());
+}
+
+fn tool_stops_the_object_sent_at_it(spec: Arc<ReachSpec>) {
     let mut env = Reach::new(Arc::clone(&spec)).unwrap();
     env.reset(Some(0)).unwrap();
     let a = hold(&env, &spec.home);
@@ -214,7 +278,7 @@ fn the_tool_stops_a_cube_sent_at_it() {
     assert!(touched, "the tool and the cube touched");
     assert!(
         o.pose.translation[0] > tool[0] + 0.03 && o.linvel[0] > -0.5,
-        "the cube stopped at the tool: {o:?} (tool at {tool:?})"
+        "the object stopped at the tool: {o:?} (tool at {tool:?})"
     );
 }
 
@@ -350,4 +414,91 @@ fn bad_push_specs_are_refused_naming_the_key() {
             "expected an error about {key} ({what}): {e}"
         );
     }
+}
+
+/// A push task on an MJCF arm, from one spec: `tests/data/planar3_push.xml` (the planar arm in
+/// MJCF, its tip a colliding sphere at 5 cm above the floor) sweeps a 6 cm cube standing on a
+/// table. Held still, the cube stays put; swung through it, the tip touches it (rapier reports
+/// the link-object contact) and carries it the way the tip moves.
+#[test]
+fn an_mjcf_arm_pushes_the_object() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let text = r#"
+id = "push-planar3-mjcf"
+kind = "push"
+robot = "planar3_push.xml"
+end_effector = "tip"
+control = "position"
+stiffness = [200, 100, 50]
+damping = [20, 10, 5]
+gravity = true
+dt = 0.02
+substeps = 2
+max_episode_steps = 100
+home = [-0.6, 0, 0]
+start_noise = 0.0
+table_height = 0.0
+table_min = [0.2, -0.5]
+table_max = [0.9, 0.5]
+table_friction = 0.5
+object_shape = "box"
+object_half_extents = [0.03, 0.03, 0.03]
+object_mass = 0.1
+object_friction = 0.5
+object_start_min = [0.59, -0.01]
+object_start_max = [0.61, 0.01]
+object_goal_min_distance = 0.1
+goal_min = [0.3, 0.3]
+goal_max = [0.4, 0.4]
+ee_radius = 0.02
+"#;
+    let spec = Arc::new(
+        parse_spec(
+            text,
+            &dir.join("push-planar3-mjcf.toml"),
+            &EnvParams::new(),
+            false,
+        )
+        .unwrap(),
+    );
+    let mut env = Reach::new(Arc::clone(&spec)).unwrap();
+    assert_eq!(env.arm().dof(), 3);
+    assert_eq!(env.observation_space().dim(), 3 * 3 + 9 + 10);
+    env.reset(Some(5)).unwrap();
+    let start = env.object_state().unwrap().pose.translation;
+    assert!((start[2] - 0.03).abs() < 1e-7, "on the table: {start:?}");
+    // Held at home (the tip at bearing -0.6 rad, 0.6 m out), the cube at bearing 0 stays put.
+    let home = hold(&env, &spec.home);
+    for _ in 0..50 {
+        env.step(&home).unwrap();
+    }
+    let held = env.object_state().unwrap().pose.translation;
+    let moved = (0..3)
+        .map(|k| (held[k] - start[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(moved < 1e-3, "moved {moved} m untouched");
+    // Swung slowly (0.25 rad/s, the tip at 15 cm/s) to bearing +0.6 rad: the tip sweeps
+    // through the cube and carries it towards +y.
+    let mut touched = false;
+    for t in 1..=300 {
+        let bearing = (-0.6 + 0.005 * t as f64).min(0.6);
+        env.step(&hold(&env, &[bearing, 0.0, 0.0])).unwrap();
+        touched |= env.arm().simulation().contacts().iter().any(|c| {
+            c.bodies.contains(&sacsim_sim::BodyRef::Object(0))
+                && c.bodies
+                    .iter()
+                    .any(|b| matches!(b, sacsim_sim::BodyRef::Link(_)))
+        });
+    }
+    let end = env.object_state().unwrap().pose.translation;
+    assert!(touched, "the tip touched the cube");
+    assert!(
+        end[1] - start[1] > 0.03,
+        "the cube was carried towards +y: {start:?} -> {end:?}"
+    );
+    assert!(
+        (end[2] - 0.03).abs() < 5e-3,
+        "pushed along the table, not thrown: {end:?}"
+    );
 }

@@ -252,7 +252,8 @@ impl Simulation {
         Ok(self.backend.object_state(index))
     }
 
-    /// Sets the pose (its quaternion normalized) and velocities of free object `index`.
+    /// Sets the pose (its quaternion normalized, unless it is unit to f32 precision already) and
+    /// velocities of free object `index`.
     pub fn set_object_state(&mut self, index: usize, state: &ObjectState) -> Result<(), SimError> {
         self.check_object(index)?;
         let values = state
@@ -280,7 +281,11 @@ impl Simulation {
             });
         }
         let mut s = *state;
-        s.pose.rotation = q.map(|x| x / norm);
+        // One read back from the engine is unit to its f32 precision: kept as it is, so a saved
+        // state restores bit for bit.
+        if (norm * norm - 1.0).abs() > 1e-6 {
+            s.pose.rotation = q.map(|x| x / norm);
+        }
         self.backend.set_object_state(index, &s);
         Ok(())
     }

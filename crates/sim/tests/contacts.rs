@@ -1,7 +1,7 @@
 //! Contacts on rapier: a box resting on a plane stays put, a link hitting a free body hands it
 //! the momentum a known mass ratio predicts, links of one robot never touch their parents, a
-//! robot with nothing to touch steps as if it had no collision geometry, and contacts are
-//! deterministic whatever the number of threads.
+//! robot with nothing to touch steps as if it had no collision geometry, links' colliders follow
+//! `set_state`, and contacts are deterministic whatever the number of threads.
 
 use std::path::Path;
 
@@ -147,6 +147,52 @@ fn a_link_hitting_a_free_body_hands_it_the_momentum_of_the_mass_ratio() {
             (momentum - m1).abs() < 0.01 * m1,
             "momentum {momentum}, was {m1}"
         );
+    }
+}
+
+/// A link's collider moves with `set_state`, and a new simulation remembers no contact from its
+/// own build. The ram's `q = 0` pose lies inside a resting puck; the ram is set 0.5 m away (and,
+/// in the second round, the history forgotten, which rebuilds the world), and one step later
+/// the puck is still at rest and nothing touches. (rapier's multibody moves its links' bodies
+/// without their colliders, and the build's warm-up step found the ram inside the puck: either
+/// would kick the puck away.)
+#[test]
+fn set_state_moves_the_links_colliders_and_a_new_world_remembers_no_contact() {
+    for forget in [false, true] {
+        let surroundings = Surroundings {
+            objects: vec![ObjectInfo {
+                name: "puck".into(),
+                shape: Shape::Sphere { radius: 0.05 },
+                mass: 1.0,
+                friction: 0.0,
+                pose: at(0.02, 0.0, 0.0),
+            }],
+            statics: Vec::new(),
+        };
+        let mut sim =
+            Simulation::with_surroundings(robot(&ram(1.0)), surroundings, params([0.0; 3]))
+                .unwrap();
+        sim.set_state(&[-0.5], &[0.0]).unwrap();
+        if forget {
+            sim.forget_history();
+        }
+        let rest = sim.object_state(0).unwrap();
+        assert_eq!(rest.linvel, [0.0; 3]);
+        for step in 0..3 {
+            sim.step(&[0.0]).unwrap();
+            let puck = sim.object_state(0).unwrap();
+            assert_eq!(
+                (puck.pose.translation, puck.linvel),
+                (rest.pose.translation, [0.0; 3]),
+                "forget {forget}, step {step}: the puck was hit"
+            );
+            assert!(
+                sim.contacts().is_empty(),
+                "forget {forget}, step {step}: {:?}",
+                sim.contacts()
+            );
+        }
+        assert_eq!(sim.q(), vec![-0.5]);
     }
 }
 

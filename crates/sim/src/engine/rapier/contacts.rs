@@ -14,10 +14,16 @@ use crate::{BodyRef, Contact, ObjectState, RobotDescription, Shape, Surroundings
 pub(super) fn to_pose(t: &Transform) -> Pose {
     let [x, y, z] = t.translation.map(|v| v as Real);
     let [qx, qy, qz, qw] = t.rotation.map(|v| v as Real);
-    Pose::from_parts(
-        Vector::new(x, y, z),
-        Rotation::from_xyzw(qx, qy, qz, qw).normalize(),
-    )
+    let r = Rotation::from_xyzw(qx, qy, qz, qw);
+    // A quaternion rapier itself produced is unit to f32 precision and is kept bit for bit
+    // (normalizing it again can move its last bit, and a restored state would not read back
+    // as saved); any other is normalized.
+    let r = if (r.length_squared() - 1.0).abs() > 1e-6 {
+        r.normalize()
+    } else {
+        r
+    };
+    Pose::from_parts(Vector::new(x, y, z), r)
 }
 
 /// A sacsim transform from a rapier pose.

@@ -242,10 +242,26 @@ impl RapierBackend {
             has_soft_limits,
         };
         let zeros = vec![0.0; dof];
+        // The warm-up step runs with every collider disabled: the contacts it would find (the
+        // arm at `q = 0` against objects where they were inserted) are not this world's
+        // history, and rapier would solve them again in the first real step.
+        backend.set_colliders_enabled(false);
         backend.step(&zeros);
+        backend.set_colliders_enabled(true);
         backend.set_state(&zeros, &zeros);
         backend.place_objects();
         backend
+    }
+
+    fn set_colliders_enabled(&mut self, enabled: bool) {
+        // In the collider set's own order (not the owners map's, which is hashed): the order
+        // colliders are touched in is the order rapier's broad phase meets them.
+        let handles: Vec<ColliderHandle> = self.world.colliders.iter().map(|(h, _)| h).collect();
+        for h in handles {
+            if let Some(co) = self.world.colliders.get_mut(h) {
+                co.set_enabled(enabled);
+            }
+        }
     }
 
     /// FNV-1a of the world this backend's robot, surroundings and parameters build, before any
@@ -273,6 +289,30 @@ impl RapierBackend {
     /// Replaces a rapier world whose state went non-finite (NaN cannot be displaced back, and
     /// rapier keeps such bodies asleep) with a new one built from the same description and
     /// parameters, keeping every joint's motor (servo gains and targets).
+    /// Moves the links' colliders to their bodies' poses. rapier's multibody sets its links'
+    /// poses without marking them changed, so after [`Self::set_state`] their colliders would
+    /// stay where they were (at a reset, the pose of `q = 0`) until the end of the next step,
+    /// and that step's contacts would be found there: an arm whose `q = 0` pose overlaps the
+    /// object would kick it at the first step of every episode.
+    fn sync_link_colliders(&mut self) {
+        if self.owners.is_empty() {
+            // No collision geometry: nothing to move.
+            return;
+        }
+        let world = &mut self.world;
+        for &h in &self.link_bodies {
+            let rb = &world.bodies[h];
+            let pose = *rb.position();
+            for &ch in rb.colliders() {
+                if let Some(co) = world.colliders.get_mut(ch)
+                    && let Some(rel) = co.position_wrt_parent().copied()
+                {
+                    co.set_position(pose * rel);
+                }
+            }
+        }
+    }
+
     fn rebuild_world(&mut self) {
         let mut fresh = RapierBackend::new(&self.description, &self.surroundings, &self.params);
         if let (Some(old), Some(new)) = (self.multibody, fresh.multibody) {
@@ -478,6 +518,7 @@ impl Backend for RapierBackend {
         }
         mb.forward_kinematics(&self.world.bodies, false);
         mb.update_rigid_bodies(&mut self.world.bodies, true);
+        self.sync_link_colliders();
     }
 
     fn step(&mut self, controls: &[f64]) {
