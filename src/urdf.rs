@@ -87,6 +87,7 @@ pub fn run(args: UrdfArgs) -> Result<i32> {
                 "upper": limit(j.upper),
                 "damping": j.damping,
                 "armature": j.armature,
+                "reference": j.reference,
                 "gear": j.gear,
                 "parent": j.parent,
                 "child": j.child,
@@ -115,8 +116,13 @@ pub fn run(args: UrdfArgs) -> Result<i32> {
         } else {
             "unlimited".to_string()
         };
+        let reference = if j.reference != 0.0 {
+            format!("  starts at {}", j.reference)
+        } else {
+            String::new()
+        };
         println!(
-            "  {:<28} {:<10} axis [{:.3} {:.3} {:.3}]  limits {lim}  damping {}  armature {}  gear {}",
+            "  {:<28} {:<10} axis [{:.3} {:.3} {:.3}]  limits {lim}  damping {}  armature {}  gear {}{reference}",
             j.name,
             j.kind.as_str(),
             j.axis[0],

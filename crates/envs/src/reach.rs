@@ -651,7 +651,7 @@ fn parse_spec_from(
     let home = match r.numbers("home")? {
         None => movable
             .iter()
-            .map(|j| 0.0f64.clamp(j.lower, j.upper))
+            .map(|j| j.reference.clamp(j.lower, j.upper))
             .collect::<Vec<_>>(),
         Some(h) => {
             if h.len() != dof {

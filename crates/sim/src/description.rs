@@ -144,6 +144,9 @@ pub struct JointInfo {
     /// example parameters calibrated to that engine's integrator): on that engine they take the
     /// place of [`Self::soft_limit`]. At most one per engine.
     pub engine_soft_limits: Vec<(EngineKind, SoftLimit)>,
+    /// The coordinate a simulation starts at (rad or m), MuJoCo's `qpos0`: from the
+    /// `<sacsim:reference value>` extension (an MJCF joint's `ref`); 0 unless declared.
+    pub reference: f64,
     /// Index of this joint's coordinate in `q`/`qd`; `None` for fixed joints.
     pub dof: Option<usize>,
 }
@@ -290,6 +293,8 @@ impl RobotFormat {
 struct Extras {
     /// Joint name -> armature.
     armature: HashMap<String, f64>,
+    /// Joint name -> reference (starting) coordinate.
+    reference: HashMap<String, f64>,
     /// Joint name -> gear.
     gear: HashMap<String, f64>,
     /// Joints that have a `<limit>` element.
@@ -899,6 +904,19 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                             });
                         }
                         extras.armature.insert(j, v);
+                    }
+                    "sacsim:reference" => {
+                        let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
+                            return Err(UrdfError::Invalid {
+                                path: path.to_path_buf(),
+                                element: context,
+                                message: "<sacsim:reference> belongs directly inside a <joint>"
+                                    .into(),
+                            });
+                        };
+                        let text = attribute(e, "value").unwrap_or_default();
+                        let v = parse_number(&text, path, &context, "value")?;
+                        extras.reference.insert(j, v);
                     }
                     "sacsim:soft_limit" => {
                         let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
@@ -1520,6 +1538,7 @@ fn read_joints(
             velocity: (has_limit && j.limit.velocity > 0.0).then_some(j.limit.velocity),
             damping,
             armature: extras.armature.get(&j.name).copied().unwrap_or(0.0),
+            reference: extras.reference.get(&j.name).copied().unwrap_or(0.0),
             gear,
             soft_limit: extras.soft_limit.get(&j.name).copied(),
             engine_soft_limits: extras
@@ -1537,13 +1556,30 @@ fn read_joints(
 /// without a position limit.
 fn check_extensions(joints: &[JointInfo], extras: &Extras, path: &Path) -> Result<(), UrdfError> {
     let invalid = invalid_at(path);
-    for name in extras.gear.keys().chain(extras.armature.keys()) {
+    for name in extras
+        .gear
+        .keys()
+        .chain(extras.armature.keys())
+        .chain(extras.reference.keys())
+    {
         if !joints.iter().any(|j| &j.name == name) {
             return Err(invalid(
                 format!("transmission or extension for joint \"{name}\""),
                 "no joint of that name".into(),
             ));
         }
+    }
+    if let Some(j) = joints
+        .iter()
+        .find(|j| !j.kind.is_movable() && j.reference != 0.0)
+    {
+        return Err(invalid(
+            format!("joint name=\"{}\"> <sacsim:reference", j.name),
+            format!(
+                "the {} joint has no coordinate to start at: expected a movable joint",
+                j.kind.as_str()
+            ),
+        ));
     }
     for name in extras
         .soft_limit

@@ -131,11 +131,6 @@ const NOT_USED: &[(&str, &str, &str)] = &[
     ("joint", "springdamper", "joint springs are not simulated"),
     (
         "joint",
-        "ref",
-        "a joint's reference position is not applied: its angle reads from the model's pose",
-    ),
-    (
-        "joint",
         "solreflimit",
         "MuJoCo's soft limits are not translated: limits are rapier's hard ones",
     ),
@@ -337,6 +332,11 @@ fn num32(v: Real) -> String {
     } else {
         format!("{s}.0")
     }
+}
+
+/// An f32 value (rapier's) as the f64 its shortest spelling reads as: 0.1f32 becomes 0.1.
+fn as_written(v: Real) -> f64 {
+    format!("{v}").parse().unwrap_or(v as f64)
 }
 
 fn num(v: f64) -> String {
@@ -744,7 +744,8 @@ fn write_urdf(
             continue;
         }
         // The joint into this body; a body welded to the world has none in the loader's list.
-        let (parent, kind, joint_frame, name, limits, damping, armature) = match into[i] {
+        let (parent, kind, joint_frame, name, limits, damping, armature, reference) = match into[i]
+        {
             Some(k) => {
                 let j = &robot.joints[k];
                 let locked = j.joint.locked_axes;
@@ -783,9 +784,42 @@ fn write_urdf(
                     .name
                     .clone()
                     .unwrap_or_else(|| format!("{}_fixed", names[i]));
-                let joint_frame = frame_of(j.link1)
+                let mut joint_frame = frame_of(j.link1)
                     .inverse()
                     .mul(&Frame::of(&j.joint.local_frame1));
+                // MJCF's `ref`: the body's declared pose is where the joint reads `ref`. The
+                // loader counts from that pose (limits `range - ref`); sacsim counts as MuJoCo
+                // does, so the joint frame turns (or slides) back by `ref` about its axis,
+                // the limits are the file's range, and the joint starts at `ref`.
+                let reference = robot.qpos_dofs.iter().find(|d| d.joint == Some(k)).map_or(
+                    0.0,
+                    |d| match kind {
+                        "prismatic" => as_written(d.reference * d.scale),
+                        "fixed" => 0.0,
+                        _ => as_written(d.reference),
+                    },
+                );
+                let limits = limits.map(|(lo, hi)| {
+                    (
+                        (lo as f64 + reference) as Real,
+                        (hi as f64 + reference) as Real,
+                    )
+                });
+                if reference != 0.0 {
+                    let back = if kind == "prismatic" {
+                        Frame {
+                            t: [-reference, 0.0, 0.0],
+                            q: [0.0, 0.0, 0.0, 1.0],
+                        }
+                    } else {
+                        let h = -0.5 * reference;
+                        Frame {
+                            t: [0.0; 3],
+                            q: [h.sin(), 0.0, 0.0, h.cos()],
+                        }
+                    };
+                    joint_frame = joint_frame.mul(&back);
+                }
                 (
                     j.link1,
                     kind,
@@ -794,6 +828,7 @@ fn write_urdf(
                     limits,
                     j.damping_per_dof,
                     j.armature_per_dof,
+                    reference,
                 )
             }
             None => (
@@ -802,6 +837,7 @@ fn write_urdf(
                 Frame::of(b.body.position()),
                 format!("{}_weld", names[i]),
                 None,
+                0.0,
                 0.0,
                 0.0,
             ),
@@ -862,6 +898,13 @@ fn write_urdf(
                 "    <dynamics damping=\"{}\"/>",
                 num32(damping)
             );
+            if reference != 0.0 {
+                let _ = writeln!(
+                    joints_text,
+                    "    <sacsim:reference value=\"{}\"/>",
+                    num(reference)
+                );
+            }
             if armature > 0.0 {
                 let _ = writeln!(
                     joints_text,

@@ -124,10 +124,16 @@ impl Simulation {
             }));
         }
         surroundings.validate().map_err(refuse)?;
-        let backend = params
+        let mut backend = params
             .engine
             .build(&description, &surroundings, &params)
             .map_err(refuse)?;
+        // The robot starts at its joints' reference coordinates (MuJoCo's `qpos0`; all 0 for a
+        // URDF without `<sacsim:reference>`), at rest.
+        let reference: Vec<f64> = description.movable_joints().map(|j| j.reference).collect();
+        if reference.iter().any(|r| *r != 0.0) {
+            backend.set_state(&reference, &vec![0.0; reference.len()]);
+        }
         Ok(Simulation {
             dof: backend.dof(),
             description,

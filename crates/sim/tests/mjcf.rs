@@ -1,7 +1,8 @@
 //! MJCF robots through rapier3d-mjcf: every model in Gymnasium's wheel loads and steps finite
 //! with MuJoCo's number of velocities, or is refused naming the file and the line; Gymnasium's
 //! `reacher.xml` steps as `assets/urdf/reacher.urdf` does; an MJCF hinge pendulum swings as
-//! MuJoCo swings it; contype/conaffinity decide which geoms touch, as in MuJoCo. The Gymnasium
+//! MuJoCo swings it; contype/conaffinity decide which geoms touch, as in MuJoCo; a joint's `ref`
+//! counts as MuJoCo counts it. The Gymnasium
 //! wheel comes from PyPI, downloaded by this test (once, into the target folder).
 
 use std::path::{Path, PathBuf};
@@ -366,4 +367,83 @@ fn contype_and_conaffinity_decide_which_geoms_touch() {
             "bits {a:?} and {b:?}: the balls' centres are {gap} m apart after 0.3 s"
         );
     }
+}
+
+/// A joint's `ref` counts as MuJoCo counts it: the body's declared pose is where the joint
+/// reads `ref`, the limits are the file's `range`, and a new simulation starts at `ref`
+/// (MuJoCo's `qpos0`). A hinge with `ref = 0.5` and a target on two slides with `ref` 0.1 and
+/// -0.1 (Gymnasium's `reacher.xml` puts its target so): at `qpos0` every body is where the file
+/// puts it; at `q` the hinge has turned by `q - ref` and the target sits at `(qx, qy)`.
+#[test]
+fn a_joints_ref_counts_as_mujoco_counts_it() {
+    let text = r#"<mujoco model="refs"><compiler angle="radian"/><option gravity="0 0 0"/>
+<worldbody>
+  <body name="arm">
+    <joint name="hinge" type="hinge" axis="0 0 1" ref="0.5" range="-1 1" limited="true"/>
+    <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02" contype="0" conaffinity="0"/>
+    <body name="tip" pos="0.3 0 0"><geom type="sphere" size="0.01" contype="0" conaffinity="0"/></body>
+  </body>
+  <body name="target" pos="0.1 -0.1 0.01">
+    <joint name="target_x" type="slide" axis="1 0 0" ref="0.1" range="-0.27 0.27" limited="true"/>
+    <joint name="target_y" type="slide" axis="0 1 0" ref="-0.1" range="-0.27 0.27" limited="true"/>
+    <geom type="sphere" size="0.01" contype="0" conaffinity="0"/>
+  </body>
+</worldbody></mujoco>"#;
+    let d = RobotDescription::from_str_with_base(text, "refs.xml", Path::new(".")).unwrap();
+    assert!(
+        d.warnings.iter().all(|w| !w.contains("ref")),
+        "{:#?}",
+        d.warnings
+    );
+    let joints: Vec<(String, f64, f64, f64)> = d
+        .movable_joints()
+        .map(|j| (j.name.clone(), j.reference, j.lower, j.upper))
+        .collect();
+    assert_eq!(
+        joints,
+        [
+            ("hinge".to_string(), 0.5, -1.0, 1.0),
+            ("target_x".to_string(), 0.1, -0.27, 0.27),
+            ("target_y".to_string(), -0.1, -0.27, 0.27),
+        ]
+    );
+    let mut sim = Simulation::new(d, params(0.01, 4)).unwrap();
+    // rapier holds coordinates in f32.
+    assert_eq!(
+        sim.q(),
+        [0.5, 0.1f32 as f64, -0.1f32 as f64],
+        "a new simulation starts at qpos0"
+    );
+    let close = |a: [f64; 3], b: [f64; 3], what: &str| {
+        let e = (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max);
+        assert!(e < 1e-6, "{what}: {a:?}, expected {b:?}");
+    };
+    let tip = |sim: &Simulation| sim.link_pose_by_name("tip").unwrap().translation;
+    let target = |sim: &Simulation| sim.link_pose_by_name("target").unwrap().translation;
+    close(tip(&sim), [0.3, 0.0, 0.0], "the tip at qpos0");
+    close(target(&sim), [0.1, -0.1, 0.01], "the target at qpos0");
+    for q in [[0.0, 0.05, 0.07], [0.9, -0.2, 0.25]] {
+        sim.set_state(&q, &[0.0; 3]).unwrap();
+        let turn = q[0] - 0.5;
+        close(
+            tip(&sim),
+            [0.3 * turn.cos(), 0.3 * turn.sin(), 0.0],
+            &format!("the tip at {q:?}"),
+        );
+        close(
+            target(&sim),
+            [q[1], q[2], 0.01],
+            &format!("the target at {q:?}"),
+        );
+    }
+    // A limit holds at the file's range: pushed past 1, the hinge stops there.
+    sim.set_state(&[0.9, 0.0, 0.0], &[2.0, 0.0, 0.0]).unwrap();
+    for _ in 0..50 {
+        sim.step(&[0.0; 3]).unwrap();
+    }
+    let q = sim.q()[0];
+    assert!(
+        (q - 1.0).abs() < 0.02,
+        "the hinge stopped at {q}, its range ends at 1"
+    );
 }

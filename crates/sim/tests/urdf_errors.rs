@@ -601,3 +601,58 @@ fn package_paths_stay_inside_their_package() {
         d.warnings
     );
 }
+
+/// `<sacsim:reference value>` is where a joint starts (MuJoCo's `qpos0`): read on a movable joint
+/// (a simulation starts there), refused naming the file and the element on a fixed joint,
+/// outside a `<joint>`, or with a value that is not a number.
+#[test]
+fn a_joints_reference_is_read_or_refused_with_its_element() {
+    let robot = |joint_type: &str, reference: &str| {
+        format!(
+            r#"<robot name="r" xmlns:sacsim="urn:sacsim"><link name="a"/><link name="b"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="j" type="{joint_type}"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>{reference}</joint></robot>"#
+        )
+    };
+    let parse = |text: &str| {
+        sacsim_sim::RobotDescription::from_str_with_base(
+            text,
+            "ref.urdf",
+            std::path::Path::new("."),
+        )
+    };
+    for (text, want) in [
+        (
+            robot("fixed", r#"<sacsim:reference value="0.3"/>"#),
+            "no coordinate to start at",
+        ),
+        (
+            robot("revolute", r#"<sacsim:reference value="x"/>"#),
+            "expected a number",
+        ),
+        (
+            r#"<robot name="r" xmlns:sacsim="urn:sacsim"><link name="a"><sacsim:reference value="1"/></link></robot>"#.to_string(),
+            "belongs directly inside a <joint>",
+        ),
+    ] {
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(e.contains("ref.urdf") && e.contains(want), "{want}: {e}");
+    }
+    let d = parse(&robot("revolute", r#"<sacsim:reference value="0.25"/>"#)).unwrap();
+    assert_eq!(d.joints[0].reference, 0.25);
+    let sim = sacsim_sim::Simulation::new(
+        d,
+        sacsim_sim::SimParameters {
+            dt: 0.01,
+            substeps: 1,
+            gravity: [0.0; 3],
+            engine: sacsim_sim::EngineKind::Rapier,
+        },
+    )
+    .unwrap();
+    assert_eq!(sim.q(), [0.25], "the simulation starts at the reference");
+    // Without the extension a joint starts at 0.
+    assert_eq!(
+        parse(&robot("revolute", "")).unwrap().joints[0].reference,
+        0.0
+    );
+}
