@@ -122,6 +122,31 @@ pub struct Arm {
     pub(crate) qd: Vec<f64>,
 }
 
+/// Checks one position-control target range `[min, max]` against its joint's `limits`: inside
+/// them, min below max. The error names the spec key at fault (`target_min` or `target_max`).
+pub(crate) fn check_target_range(
+    joint: &str,
+    limits: [f64; 2],
+    [min, max]: [f64; 2],
+) -> Result<(), (&'static str, String)> {
+    let [lo, hi] = limits;
+    if !(min >= lo && min < max) {
+        return Err((
+            "target_min",
+            format!(
+                "joint '{joint}' at {min}: expected a value in its limits [{lo}, {hi}] and below target_max {max}"
+            ),
+        ));
+    }
+    if max > hi {
+        return Err((
+            "target_max",
+            format!("joint '{joint}' at {max}: expected a value in its limits [{lo}, {hi}]"),
+        ));
+    }
+    Ok(())
+}
+
 impl Arm {
     /// Builds the arm. `joints`: the actuated joints by name (`None`: every movable joint in file
     /// order). `err(key, message)` makes the error of a bad key.
@@ -206,15 +231,8 @@ impl Arm {
                         ));
                     }
                     for ((&i, r), n) in actuated.iter().zip(&mut ranges).zip(narrower) {
-                        if !(n[0] >= r[0] && n[1] <= r[1] && n[0] < n[1]) {
-                            return Err(err(
-                                "target_min",
-                                format!(
-                                    "joint '{}': the target range [{}, {}] is not a range inside its limits [{}, {}]",
-                                    movable[i].name, n[0], n[1], r[0], r[1]
-                                ),
-                            ));
-                        }
+                        check_target_range(&movable[i].name, *r, *n)
+                            .map_err(|(key, message)| err(key, message))?;
                         *r = *n;
                     }
                 }

@@ -613,24 +613,8 @@ fn parse_spec_from(
         (Some(lo), Some(hi)) => {
             let mut ranges = Vec::with_capacity(n);
             for ((l, h), j) in lo.iter().zip(&hi).zip(&actuated) {
-                if !(*l >= j.lower && *l < *h) {
-                    return Err(r.bad(
-                        "target_min",
-                        format!(
-                            "joint '{}' at {l}: expected a value in its limits [{}, {}] and below target_max {h}",
-                            j.name, j.lower, j.upper
-                        ),
-                    ));
-                }
-                if *h > j.upper {
-                    return Err(r.bad(
-                        "target_max",
-                        format!(
-                            "joint '{}' at {h}: expected a value in its limits [{}, {}]",
-                            j.name, j.lower, j.upper
-                        ),
-                    ));
-                }
+                crate::arm::check_target_range(&j.name, [j.lower, j.upper], [*l, *h])
+                    .map_err(|(key, message)| r.bad(key, message))?;
                 ranges.push([*l, *h]);
             }
             Some(ranges)
