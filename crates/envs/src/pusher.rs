@@ -677,9 +677,11 @@ pub(crate) fn registration() -> crate::Registration {
         ] {
             preset.insert(k.into(), v);
         }
+        // 128x128: on three seeds as good as 256x256 within the seeds' spread (README,
+        // "Learning"), its worst seed better, and its updates a third of the cost.
         preset.insert(
             "hidden".into(),
-            toml::Value::Array(vec![toml::Value::Integer(256), toml::Value::Integer(256)]),
+            toml::Value::Array(vec![toml::Value::Integer(128), toml::Value::Integer(128)]),
         );
         Ok(crate::EnvSpec {
             id: "pusher".into(),
