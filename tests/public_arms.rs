@@ -7,7 +7,6 @@
 mod util;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use util::*;
 
@@ -20,46 +19,17 @@ fn pybullet_data() -> PathBuf {
     if data.join("franka_panda/panda.urdf").is_file() {
         return data;
     }
-    let wheels = root.join("wheel");
-    let out = Command::new("python3")
-        .args([
-            "-m",
-            "pip",
-            "download",
-            "--quiet",
-            "--no-deps",
-            "--only-binary=:all:",
-            "-d",
-        ])
-        .arg(&wheels)
-        .arg(PYBULLET)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "cannot download the {PYBULLET} wheel (its data folder holds the robots): {}\n\
-         fix it with: python3 -m pip download --no-deps --only-binary=:all: -d {} {PYBULLET}",
-        String::from_utf8_lossy(&out.stderr),
-        wheels.display()
-    );
-    let script = r#"
-import glob, sys, zipfile
-z = zipfile.ZipFile(glob.glob(sys.argv[1] + "/pybullet-*.whl")[0])
-keep = ("pybullet_data/kuka_iiwa/", "pybullet_data/franka_panda/", "pybullet_data/xarm/", "pybullet_data/husky/")
-for n in z.namelist():
-    if n.startswith(keep):
-        z.extract(n, sys.argv[2])
-"#;
-    let out = Command::new("python3")
-        .args(["-c", script])
-        .arg(&wheels)
-        .arg(&root)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "cannot unpack the wheel: {}",
-        String::from_utf8_lossy(&out.stderr)
+    util::wheel::unpack_wheel(
+        &root,
+        PYBULLET,
+        "its data folder holds the robots",
+        &[
+            "pybullet_data/kuka_iiwa/",
+            "pybullet_data/franka_panda/",
+            "pybullet_data/xarm/",
+            "pybullet_data/husky/",
+        ],
+        "",
     );
     data
 }

@@ -1,6 +1,8 @@
 //! Helpers for driving the real `sacsim` binary.
 #![allow(dead_code)]
 
+pub mod wheel;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

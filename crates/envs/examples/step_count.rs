@@ -6,6 +6,8 @@
 //! valgrind --tool=callgrind target/release/examples/step_count reacher 1000
 //! valgrind --tool=callgrind target/release/examples/step_count reacher 3000
 //! ```
+//!
+//! A third argument sets the env's substeps (`push-arm7 1000 1`); without it the env keeps its own.
 
 use sacsim_envs::{EnvParams, make};
 
@@ -13,7 +15,12 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let kind = args.get(1).map_or("pendulum", |s| s.as_str());
     let steps: usize = args.get(2).map_or(1000, |s| s.parse().expect("step count"));
-    let mut env = make(kind, &EnvParams::new()).expect("env");
+    let mut params = EnvParams::new();
+    if let Some(substeps) = args.get(3) {
+        let n: i64 = substeps.parse().expect("substeps");
+        params.insert("substeps".into(), toml::Value::Integer(n));
+    }
+    let mut env = make(kind, &params).expect("env");
     let dim = env.action_space().dim();
     let mut obs = vec![0.0; env.observation_space().dim()];
     let mut terms = vec![0.0; env.reward_terms().len()];

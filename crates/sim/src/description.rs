@@ -767,6 +767,46 @@ fn read_gear(
     }
 }
 
+/// The name of the `<link>` or `<joint>` (`parent`) that the extension element `tag` sits
+/// directly inside (`current`, at depth 2), or the refusal saying where it belongs.
+fn owner(
+    current: &Option<String>,
+    depth: usize,
+    tag: &str,
+    parent: &str,
+    path: &Path,
+    context: &str,
+) -> Result<String, UrdfError> {
+    current
+        .clone()
+        .filter(|_| depth == 2)
+        .ok_or_else(|| UrdfError::Invalid {
+            path: path.to_path_buf(),
+            element: context.to_string(),
+            message: format!("<{tag}> belongs directly inside a <{parent}>"),
+        })
+}
+
+/// An extension element's `value` attribute as a finite number, refused with `bad`'s message
+/// where `bad` finds one.
+fn value_attribute(
+    e: &BytesStart,
+    path: &Path,
+    context: &str,
+    bad: impl Fn(f64) -> Option<String>,
+) -> Result<f64, UrdfError> {
+    let text = attribute(e, "value").unwrap_or_default();
+    let v = parse_number(&text, path, context, "value")?;
+    match bad(v) {
+        Some(message) => Err(UrdfError::Invalid {
+            path: path.to_path_buf(),
+            element: context.to_string(),
+            message,
+        }),
+        None => Ok(v),
+    }
+}
+
 /// One pass over the XML: well-formedness, non-finite numbers, joint types, and the elements
 /// `urdf-rs` drops (`<transmission>`, `<sacsim:armature>`, presence of `<limit>`).
 fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfError> {
@@ -821,36 +861,16 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                     }
                     "link" if depth == 1 => current_link = attribute(e, "name"),
                     "sacsim:friction" => {
-                        let Some(l) = current_link.clone().filter(|_| depth == 2) else {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: "<sacsim:friction> belongs directly inside a <link>"
-                                    .into(),
-                            });
-                        };
-                        let text = attribute(e, "value").unwrap_or_default();
-                        let v = parse_number(&text, path, &context, "value")?;
-                        if !(0.0..=100.0).contains(&v) {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: format!(
-                                    "friction is {v}: expected a coefficient in [0, 100]"
-                                ),
-                            });
-                        }
+                        let l = owner(&current_link, depth, &tag, "link", path, &context)?;
+                        let v = value_attribute(e, path, &context, |v| {
+                            (!(0.0..=100.0).contains(&v)).then(|| {
+                                format!("friction is {v}: expected a coefficient in [0, 100]")
+                            })
+                        })?;
                         extras.friction.insert(l, v);
                     }
                     "sacsim:contact_bits" => {
-                        let Some(l) = current_link.clone().filter(|_| depth == 2) else {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: "<sacsim:contact_bits> belongs directly inside a <link>"
-                                    .into(),
-                            });
-                        };
+                        let l = owner(&current_link, depth, &tag, "link", path, &context)?;
                         let mut bits = [0u32; 2];
                         for (k, key) in ["contype", "conaffinity"].iter().enumerate() {
                             let text = attribute(e, key).unwrap_or_default();
@@ -886,47 +906,19 @@ fn scan_xml(text: &str, path: &Path, line: &mut usize) -> Result<Extras, UrdfErr
                         }
                     }
                     "sacsim:armature" => {
-                        let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: "<sacsim:armature> belongs directly inside a <joint>"
-                                    .into(),
-                            });
-                        };
-                        let text = attribute(e, "value").unwrap_or_default();
-                        let v = parse_number(&text, path, &context, "value")?;
-                        if v < 0.0 {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: format!("armature is {v}: expected a value >= 0"),
-                            });
-                        }
+                        let j = owner(&current_joint, depth, &tag, "joint", path, &context)?;
+                        let v = value_attribute(e, path, &context, |v| {
+                            (v < 0.0).then(|| format!("armature is {v}: expected a value >= 0"))
+                        })?;
                         extras.armature.insert(j, v);
                     }
                     "sacsim:reference" => {
-                        let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: "<sacsim:reference> belongs directly inside a <joint>"
-                                    .into(),
-                            });
-                        };
-                        let text = attribute(e, "value").unwrap_or_default();
-                        let v = parse_number(&text, path, &context, "value")?;
+                        let j = owner(&current_joint, depth, &tag, "joint", path, &context)?;
+                        let v = value_attribute(e, path, &context, |_| None)?;
                         extras.reference.insert(j, v);
                     }
                     "sacsim:soft_limit" => {
-                        let Some(j) = current_joint.clone().filter(|_| depth == 2) else {
-                            return Err(UrdfError::Invalid {
-                                path: path.to_path_buf(),
-                                element: context,
-                                message: "<sacsim:soft_limit> belongs directly inside a <joint>"
-                                    .into(),
-                            });
-                        };
+                        let j = owner(&current_joint, depth, &tag, "joint", path, &context)?;
                         let soft = parse_soft_limit(e, path, &context)?;
                         let twice = |what: String| UrdfError::Invalid {
                             path: path.to_path_buf(),

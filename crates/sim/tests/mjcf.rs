@@ -8,6 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "../../../tests/util/wheel.rs"]
+mod wheel;
+
 use sacsim_sim::{EngineKind, RobotDescription, RobotFormat, SimParameters, Simulation};
 
 const GYMNASIUM: &str = "gymnasium==1.4.0";
@@ -19,45 +22,12 @@ fn gymnasium_assets() -> PathBuf {
     if assets.join("reacher.xml").is_file() {
         return assets;
     }
-    let wheels = root.join("wheel");
-    let out = Command::new("python3")
-        .args([
-            "-m",
-            "pip",
-            "download",
-            "--quiet",
-            "--no-deps",
-            "--only-binary=:all:",
-            "-d",
-        ])
-        .arg(&wheels)
-        .arg(GYMNASIUM)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "cannot download the {GYMNASIUM} wheel (it holds the MJCF models): {}\n\
-         fix it with: python3 -m pip download --no-deps --only-binary=:all: -d {} {GYMNASIUM}",
-        String::from_utf8_lossy(&out.stderr),
-        wheels.display()
-    );
-    let script = r#"
-import glob, sys, zipfile
-z = zipfile.ZipFile(glob.glob(sys.argv[1] + "/gymnasium-*.whl")[0])
-for n in z.namelist():
-    if n.startswith("gymnasium/envs/mujoco/assets/") and n.endswith(".xml"):
-        z.extract(n, sys.argv[2])
-"#;
-    let out = Command::new("python3")
-        .args(["-c", script])
-        .arg(&wheels)
-        .arg(&root)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "cannot unpack the wheel: {}",
-        String::from_utf8_lossy(&out.stderr)
+    wheel::unpack_wheel(
+        &root,
+        GYMNASIUM,
+        "it holds the MJCF models",
+        &["gymnasium/envs/mujoco/assets/"],
+        ".xml",
     );
     assets
 }
