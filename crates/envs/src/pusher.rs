@@ -381,28 +381,34 @@ impl Env for Pusher {
             )));
         }
         self.set_state(&s[..PUSHER_NV], &s[PUSHER_NV..])?;
-        // The engine's history where the snapshot has one that agrees with its state (a caller
-        // may edit the state): the contact pairs and warm-start impulses the next step reads, so
-        // the steps continue bit for bit.
-        if let Some(h) = &snapshot.engine
-            && self
+        // What follows a restore depends on the snapshot alone, whichever env it lands in: the
+        // engine's history where the snapshot has one that agrees with its state (a caller may
+        // edit the state), the contact pairs and warm-start impulses the next step reads, so the
+        // steps continue bit for bit; else the state alone, the contacts started afresh.
+        let restored = match &snapshot.engine {
+            Some(h) => self
                 .sim
                 .restore_history(h)
-                .map_err(|e| EnvError::BadState(format!("pusher: {e}")))?
-        {
+                .map_err(|e| EnvError::BadState(format!("pusher: {e}")))?,
+            None => false,
+        };
+        if restored {
             self.read_state();
-            let agrees = self
+        }
+        let agrees = restored
+            && self
                 .q
                 .iter()
                 .chain(&self.qd)
                 .zip(s)
                 .all(|(a, b)| a.to_bits() == b.to_bits());
-            if agrees {
-                self.touching = self.arm_touches_object();
-            } else {
+        if agrees {
+            self.touching = self.arm_touches_object();
+        } else {
+            if restored {
                 self.set_state(&s[..PUSHER_NV], &s[PUSHER_NV..])?;
-                self.sim.forget_history();
             }
+            self.sim.forget_history();
         }
         self.rng = snapshot.rng.clone();
         Ok(())

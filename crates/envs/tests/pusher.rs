@@ -245,6 +245,39 @@ fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
     assert_ne!(run(&mut other), first, "the state alone");
 }
 
+/// A snapshot without the engine's history (one saved before histories, or edited) restores to
+/// the same steps whichever env it lands in: one that has just been built and one that sits in
+/// the very contact it was taken in (whose own contact history would otherwise carry on).
+#[test]
+fn a_snapshot_without_history_continues_the_same_in_any_env() {
+    let (case, mut env) = first_pushing_case();
+    let mut k = 0;
+    while !env.touching() {
+        env.step_unchecked(&case.actions[k]).unwrap();
+        k += 1;
+        assert!(
+            k < case.actions.len(),
+            "the scripted case never touched the object"
+        );
+    }
+    let mut alone = env.snapshot();
+    alone.engine = None;
+    let run = |env: &mut Pusher| -> Vec<u64> {
+        let mut out = Vec::new();
+        for a in &case.actions[k..] {
+            env.step_unchecked(a).unwrap();
+            out.extend(env.qpos().iter().chain(&env.qvel()).map(|v| v.to_bits()));
+        }
+        out
+    };
+    let mut fresh = Pusher::new(PusherOptions::default()).unwrap();
+    fresh.restore(&alone).unwrap();
+    let from_fresh = run(&mut fresh);
+    env.restore(&alone).unwrap();
+    assert!(!env.touching(), "the contacts start afresh");
+    assert_eq!(run(&mut env), from_fresh);
+}
+
 /// While the arm touches the object its scene shows the contact points, near the object; at the
 /// start, when the arm touches nothing, none (the object's rest on the table is not drawn).
 #[test]
