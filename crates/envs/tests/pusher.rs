@@ -210,11 +210,9 @@ fn first_pushing_case() -> (PusherCase, Pusher) {
     (case, env)
 }
 
-/// Mid-push, the arm touching the object, a snapshot keeps rapier's contact history: an env
-/// restored from it takes the steps the first one took, bit for bit; from the state alone it
-/// does not (else this shows nothing).
-#[test]
-fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
+/// The first pushing case stepped until the arm first touches the object: the case, the env
+/// and how many of its actions it took.
+fn first_touch() -> (PusherCase, Pusher, usize) {
     let (case, mut env) = first_pushing_case();
     let mut k = 0;
     while !env.touching() {
@@ -225,16 +223,28 @@ fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
             "the scripted case never touched the object"
         );
     }
+    (case, env, k)
+}
+
+/// The state's bits after each of `case`'s actions from the `k`-th on.
+fn steps_after(case: &PusherCase, k: usize, env: &mut Pusher) -> Vec<u64> {
+    let mut out = Vec::new();
+    for a in &case.actions[k..] {
+        env.step_unchecked(a).unwrap();
+        out.extend(env.qpos().iter().chain(&env.qvel()).map(|v| v.to_bits()));
+    }
+    out
+}
+
+/// Mid-push, the arm touching the object, a snapshot keeps rapier's contact history: an env
+/// restored from it takes the steps the first one took, bit for bit; from the state alone it
+/// does not (else this shows nothing).
+#[test]
+fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
+    let (case, mut env, k) = first_touch();
     let snap = env.snapshot();
     assert!(snap.engine.is_some());
-    let run = |env: &mut Pusher| -> Vec<u64> {
-        let mut out = Vec::new();
-        for a in &case.actions[k..] {
-            env.step_unchecked(a).unwrap();
-            out.extend(env.qpos().iter().chain(&env.qvel()).map(|v| v.to_bits()));
-        }
-        out
-    };
+    let run = |env: &mut Pusher| steps_after(&case, k, env);
     let first = run(&mut env);
     let mut other = Pusher::new(PusherOptions::default()).unwrap();
     other.restore(&snap).unwrap();
@@ -250,26 +260,10 @@ fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
 /// the very contact it was taken in (whose own contact history would otherwise carry on).
 #[test]
 fn a_snapshot_without_history_continues_the_same_in_any_env() {
-    let (case, mut env) = first_pushing_case();
-    let mut k = 0;
-    while !env.touching() {
-        env.step_unchecked(&case.actions[k]).unwrap();
-        k += 1;
-        assert!(
-            k < case.actions.len(),
-            "the scripted case never touched the object"
-        );
-    }
+    let (case, mut env, k) = first_touch();
     let mut alone = env.snapshot();
     alone.engine = None;
-    let run = |env: &mut Pusher| -> Vec<u64> {
-        let mut out = Vec::new();
-        for a in &case.actions[k..] {
-            env.step_unchecked(a).unwrap();
-            out.extend(env.qpos().iter().chain(&env.qvel()).map(|v| v.to_bits()));
-        }
-        out
-    };
+    let run = |env: &mut Pusher| steps_after(&case, k, env);
     let mut fresh = Pusher::new(PusherOptions::default()).unwrap();
     fresh.restore(&alone).unwrap();
     let from_fresh = run(&mut fresh);
