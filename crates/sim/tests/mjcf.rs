@@ -6,7 +6,6 @@
 //! wheel comes from PyPI, downloaded by this test (once, into the target folder).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 #[path = "../../../tests/util/wheel.rs"]
 mod wheel;
