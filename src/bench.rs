@@ -587,7 +587,7 @@ fn fidelity_of(
                 );
             }
         }
-        let mut env = sacsim_envs::spec(id, &params)?.make()?;
+        let mut env = (reference.env)(&params)?;
         let us = 1e6 / single_env_rate(env.as_mut(), args.repeats);
         if args.json {
             println!(

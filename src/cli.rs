@@ -187,12 +187,14 @@ pub struct RolloutArgs {
     /// Cases in the golden JSON format (initial states and actions; expected values are ignored).
     #[arg(long, value_name = "FILE")]
     pub cases: PathBuf,
-    /// Reacher's physics engine, `rapier` or `chain` (MuJoCo-exact dynamics for contact-free,
-    /// torque-driven trees) [default: rapier].
+    /// The physics engine, `rapier` or `chain` (MuJoCo-exact dynamics for contact-free,
+    /// torque-driven trees; the Pusher's on MuJoCo's Euler, its arm passing through the object)
+    /// [default: rapier].
     #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(sacsim_envs::EngineKind::NAMES))]
     pub engine: Option<String>,
     /// Substeps [default: the env's own; the Reacher's per 0.02 s step: 6 solver substeps on
-    /// rapier, 2 RK4 steps on chain; the Pusher's per 0.01 s physics step: 4].
+    /// rapier, 2 RK4 steps on chain; the Pusher's per 0.01 s physics step: 4 on rapier, 1 Euler
+    /// step on chain].
     #[arg(long)]
     pub substeps: Option<usize>,
 }
@@ -256,15 +258,16 @@ pub struct BenchArgs {
     pub save_runs: Option<PathBuf>,
     /// `envs`: substeps of every env that takes them [default: each env's own]; `fidelity`: the
     /// one setting to measure [default: the env's sweep; the Reacher's 2, 4, 6, 8, 12, 16 on
-    /// rapier, 1, 2, 4 on chain; the Pusher's 1, 2, 4, 8, 16].
+    /// rapier, 1, 2, 4 on chain; the Pusher's 1, 2, 4, 8, 16 on rapier, 1, 2, 4 on chain].
     #[arg(long)]
     pub substeps: Option<usize>,
     /// `fidelity`: replace the elbow soft limit's solref of reacher.urdf by TIMECONST,DAMPRATIO
     /// (solimp stays MuJoCo's default), to calibrate it.
     #[arg(long, value_name = "TIMECONST,DAMPRATIO", value_parser = parse_solref)]
     pub solref: Option<[f64; 2]>,
-    /// `fidelity`: the Reacher's physics engine, `rapier` or `chain` [default: rapier]; in
-    /// `envs` and `learn` use `--set env.engine=chain`.
+    /// `fidelity`: the Reacher's or the Pusher's physics engine, `rapier` or `chain` [default:
+    /// rapier; the Pusher's chain is a contact-free reference on MuJoCo's Euler]; in `envs` and
+    /// `learn` use `--set env.engine=chain` (the Reacher only).
     #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(sacsim_envs::EngineKind::NAMES))]
     pub engine: Option<String>,
     /// `fidelity`: a JSON file of recorded cases [default: the 24 built-in MuJoCo cases].

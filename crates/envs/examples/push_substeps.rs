@@ -6,13 +6,19 @@
 //! cargo run --release -p sacsim-envs --example push_substeps
 //! ```
 
-use sacsim_envs::{EnvParams, make};
+use sacsim_envs::{EnvParams, make, spec};
 
 const EPISODES: u64 = 20;
-/// push-arm7.toml's `home`, `target_min` and `target_max`.
-const HOME: [f64; 7] = [0.0, 0.885, 0.0, -1.9389, 0.0, 0.3177, 0.0];
-const TARGET_MIN: [f64; 7] = [-0.7, 0.4, -0.5, -2.09, -0.5, -0.4, -0.3];
-const TARGET_MAX: [f64; 7] = [0.7, 1.8, 0.5, -0.4, 0.5, 1.5, 0.3];
+
+/// One list of numbers of push-arm7's resolved spec (`home`, `target_min`, `target_max`).
+fn spec_list(params: &EnvParams, key: &str) -> Vec<f64> {
+    let physics = spec("push-arm7", params).expect("push-arm7").physics;
+    let list = physics.get(key).and_then(|v| v.as_array());
+    let list = list.unwrap_or_else(|| panic!("push-arm7 resolves no list `{key}`"));
+    list.iter()
+        .map(|v| v.as_float().unwrap_or_else(|| panic!("`{key}` holds {v}")))
+        .collect()
+}
 
 /// The tool's position after every env step of `EPISODES` episodes of smooth pseudo-random
 /// actions, and the cube's position after every step of an episode whose arm holds still.
@@ -41,9 +47,13 @@ fn run(substeps: i64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     // only): the action that push-arm7's target box maps onto home.
     env.reset_into(Some(0), &mut obs).expect("reset");
     let mut cube = vec![[obs[k + 9], obs[k + 10], obs[k + 11]]];
-    let hold: Vec<f64> = HOME
+    let (lo, hi) = (
+        spec_list(&params, "target_min"),
+        spec_list(&params, "target_max"),
+    );
+    let hold: Vec<f64> = spec_list(&params, "home")
         .iter()
-        .zip(TARGET_MIN.iter().zip(TARGET_MAX))
+        .zip(lo.iter().zip(&hi))
         .map(|(h, (lo, hi))| 2.0 * (h - lo) / (hi - lo) - 1.0)
         .collect();
     for _ in 0..250 {

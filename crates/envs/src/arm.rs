@@ -351,18 +351,17 @@ impl Arm {
         Ok(())
     }
 
-    /// Puts back the engine's history of a snapshot ([`Simulation::restore_history`]), its state
-    /// included; `false` (nothing changed) for one of another robot, scene or parameters.
-    pub fn restore_history(
+    /// Continues from a snapshot ([`Simulation::resume`]): `put_state` sets its state, and its
+    /// engine history is put back if it agrees with that state, else forgotten. `true` when the
+    /// history was put back (the steps then continue bit for bit).
+    pub fn resume(
         &mut self,
-        history: &sacsim_sim::EngineHistory,
-    ) -> Result<bool, EnvError> {
-        let restored = self
-            .sim
-            .restore_history(history)
-            .map_err(|e| EnvError::BadState(e.to_string()))?;
+        history: Option<&sacsim_sim::EngineHistory>,
+        put_state: impl Fn(&mut Simulation) -> Result<(), sacsim_sim::SimError>,
+    ) -> Result<bool, sacsim_sim::SimError> {
+        let resumed = self.sim.resume(history, put_state);
         self.read_state();
-        Ok(restored)
+        resumed
     }
 
     fn read_state(&mut self) {

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Env, EnvError, EnvParams, Pendulum, Reacher, ReacherOptions, SoftLimit};
+use crate::{EngineKind, Env, EnvError, EnvParams, Pendulum, Reacher, ReacherOptions, SoftLimit};
 
 /// A file of Pendulum cases.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -256,6 +256,9 @@ pub struct Reference {
     pub groups: [&'static str; 2],
     /// The substeps a fidelity sweep measures with these parameters.
     pub sweep: fn(params: &EnvParams) -> Result<Vec<usize>, EnvError>,
+    /// One env of the physics the cases run on with these parameters (what a fidelity row's
+    /// step costs).
+    pub env: fn(params: &EnvParams) -> Result<Box<dyn Env>, EnvError>,
 }
 
 impl std::fmt::Debug for Reference {
@@ -296,6 +299,7 @@ pub(crate) const PENDULUM_REFERENCE: Reference = Reference {
     detail: "",
     groups: ["", ""],
     sweep: |_| Ok(Vec::new()),
+    env: |params| crate::spec("pendulum", params)?.make(),
 };
 
 fn case_error(i: usize, e: EnvError) -> EnvError {
@@ -365,6 +369,7 @@ pub(crate) const REACHER_REFERENCE: Reference = Reference {
             crate::reacher::bind(params)?.0.engine,
         ))
     },
+    env: |params| crate::spec("reacher", params)?.make(),
 };
 
 /// The Pusher's reference: Gymnasium's Pusher-v5 on MuJoCo, approximated on rapier. The tracked
@@ -374,7 +379,7 @@ pub(crate) const PUSHER_REFERENCE: Reference = Reference {
     source: "the 24 built-in MuJoCo Pusher-v5 cases",
     cases: PUSHER_V5_MUJOCO_CASES,
     rollout: |text, params, note| {
-        let (options, _) = crate::pusher::bind_params(params)?;
+        let options = pusher_options(params)?;
         let label = pusher_label(options);
         let file: crate::PusherFile =
             serde_json::from_str(text).map_err(|e| bad_cases(e, "Pusher"))?;
@@ -397,7 +402,7 @@ pub(crate) const PUSHER_REFERENCE: Reference = Reference {
                 "--solref: the pusher has no calibrated soft limit to replace".into(),
             ));
         }
-        let (options, _) = crate::pusher::bind_params(params)?;
+        let options = pusher_options(params)?;
         let file: crate::PusherFile =
             serde_json::from_str(text).map_err(|e| bad_cases(e, "Pusher"))?;
         let rows = file
@@ -420,15 +425,55 @@ pub(crate) const PUSHER_REFERENCE: Reference = Reference {
     }),
     detail: "object error / moved",
     groups: ["clear", "pushing"],
-    sweep: |_| Ok(vec![1, 2, 4, 8, 16]),
+    sweep: |params| {
+        Ok(match pusher_options(params)?.engine {
+            // MuJoCo's Euler step is the recording's at 1; finer steps leave it.
+            EngineKind::Chain => vec![1, 2, 4],
+            EngineKind::Rapier => vec![1, 2, 4, 8, 16],
+        })
+    },
+    env: |params| {
+        Ok(Box::new(crate::TimeLimit::new(
+            crate::Pusher::new(pusher_options(params)?)?,
+            crate::PUSHER_MAX_EPISODE_STEPS,
+        )))
+    },
 };
+
+/// The Pusher's options for its recorded cases: its registered parameters (`substeps`), plus
+/// `engine` (`rapier`, the env's; or `chain`, the contact-free reference on MuJoCo's Euler,
+/// one step per 0.01 s unless `substeps` says otherwise).
+fn pusher_options(params: &EnvParams) -> Result<crate::PusherOptions, EnvError> {
+    let mut params = params.clone();
+    let engine = match params.remove("engine") {
+        None => EngineKind::Rapier,
+        Some(v) => v.as_str().and_then(EngineKind::parse).ok_or_else(|| {
+            EnvError::BadOption(format!(
+                "pusher parameter engine is {v}: expected {}",
+                EngineKind::expected()
+            ))
+        })?,
+    };
+    if engine == EngineKind::Chain && !params.contains_key("substeps") {
+        params.insert("substeps".into(), toml::Value::Integer(1));
+    }
+    let (mut options, _) = crate::pusher::bind_params(&params)?;
+    options.engine = engine;
+    Ok(options)
+}
 
 /// The floor of the distance an object error is divided by (m).
 pub const PUSHER_OBJECT_FLOOR: f64 = 0.01;
 
 fn pusher_label(options: crate::PusherOptions) -> String {
-    format!(
-        "rapier, {} substeps per 0.01 s physics step, 5 physics steps per env step",
-        options.substeps
-    )
+    match options.engine {
+        EngineKind::Rapier => format!(
+            "rapier, {} substeps per 0.01 s physics step, 5 physics steps per env step",
+            options.substeps
+        ),
+        EngineKind::Chain => format!(
+            "chain (MuJoCo's Euler, contact-free: the arm passes through the object), {} Euler steps per 0.01 s physics step, 5 physics steps per env step",
+            options.substeps
+        ),
+    }
 }

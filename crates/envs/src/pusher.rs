@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use sacsim_sim::{
-    BodyRef, EngineKind, RobotDescription, Shape, SimParameters, Simulation, StaticInfo,
-    Surroundings, Transform,
+    BodyRef, EngineKind, Integrator, RobotDescription, Shape, SimParameters, Simulation,
+    StaticInfo, Surroundings, Transform,
 };
 
 use crate::rng::{SimRng, rng_from_seed, uniform};
@@ -49,14 +49,22 @@ pub const PUSHER_NV: usize = 11;
 /// Options of the [`Pusher`] environment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PusherOptions {
-    /// rapier solver substeps per 0.01 s physics step.
+    /// Substeps per 0.01 s physics step: rapier's solver substeps, or the chain engine's Euler
+    /// steps.
     pub substeps: usize,
+    /// The engine: rapier (the env's, with contacts), or the chain engine as a reference for
+    /// the contact-free recorded cases: MuJoCo's equations and its `Euler` integrator, which
+    /// Pusher-v5's model uses, and nothing touches (no table, the arm passes through the
+    /// object). Not a registered parameter: `bench fidelity --engine chain` and `rollout
+    /// --engine chain` take it; a trained env is rapier's.
+    pub engine: EngineKind,
 }
 
 impl Default for PusherOptions {
     fn default() -> Self {
         PusherOptions {
             substeps: PUSHER_SUBSTEPS,
+            engine: EngineKind::Rapier,
         }
     }
 }
@@ -152,17 +160,27 @@ impl Pusher {
                 rotation: [0.0, 0.0, 0.0, 1.0],
             },
         };
+        let chain = options.engine == EngineKind::Chain;
+        let mut description = description;
+        // The chain engine's reference touches nothing: the arm's links and the object do not
+        // collide with each other either.
+        description.self_collision &= !chain;
         let params = SimParameters {
             dt: PUSHER_DT,
             substeps: options.substeps,
             gravity: [0.0; 3],
-            engine: EngineKind::Rapier,
+            engine: options.engine,
+            integrator: if chain {
+                Integrator::Euler
+            } else {
+                Integrator::Rk4
+            },
         };
         let sim = Simulation::with_surroundings(
             description,
             Surroundings {
                 objects: Vec::new(),
-                statics: vec![table],
+                statics: if chain { Vec::new() } else { vec![table] },
             },
             params,
         )
@@ -283,6 +301,18 @@ impl Pusher {
     /// One environment step without the action-space check: the recorded cases send actions
     /// outside `[-2, 2]`, which the model clips. Returns `[reward_near, reward_dist, reward_ctrl]`.
     pub fn step_unchecked(&mut self, action: &[f64]) -> Result<[f64; 3], EnvError> {
+        self.step_observed(action, |_| {})
+    }
+
+    /// [`Self::step_unchecked`], with `before_last` shown the simulation at the start of the
+    /// last of its physics steps: where MuJoCo's `xpos` is after `mj_step` (it computes the
+    /// kinematics before integrating, and Gymnasium calls no `mj_forward` after it), so where
+    /// Pusher-v5 reads its body positions.
+    fn step_observed(
+        &mut self,
+        action: &[f64],
+        mut before_last: impl FnMut(&Simulation),
+    ) -> Result<[f64; 3], EnvError> {
         if action.len() != ARM_DOF || !action.iter().all(|a| a.is_finite()) {
             return Err(EnvError::BadState(format!(
                 "pusher action {action:?}: expected 7 finite torques"
@@ -291,7 +321,10 @@ impl Pusher {
         for (c, a) in self.controls.iter_mut().zip(action) {
             *c = a.clamp(-PUSHER_TORQUE_LIMIT, PUSHER_TORQUE_LIMIT);
         }
-        for _ in 0..PUSHER_FRAME_SKIP {
+        for k in 0..PUSHER_FRAME_SKIP {
+            if k + 1 == PUSHER_FRAME_SKIP {
+                before_last(&self.sim);
+            }
             self.sim
                 .step(&self.controls)
                 .map_err(|e| EnvError::BadState(format!("pusher: {e}")))?;
@@ -380,36 +413,17 @@ impl Env for Pusher {
                 2 * PUSHER_NV
             )));
         }
-        self.set_state(&s[..PUSHER_NV], &s[PUSHER_NV..])?;
         // What follows a restore depends on the snapshot alone, whichever env it lands in: the
         // engine's history where the snapshot has one that agrees with its state (a caller may
         // edit the state), the contact pairs and warm-start impulses the next step reads, so the
         // steps continue bit for bit; else the state alone, the contacts started afresh.
-        let restored = match &snapshot.engine {
-            Some(h) => self
-                .sim
-                .restore_history(h)
-                .map_err(|e| EnvError::BadState(format!("pusher: {e}")))?,
-            None => false,
-        };
-        if restored {
-            self.read_state();
-        }
-        let agrees = restored
-            && self
-                .q
-                .iter()
-                .chain(&self.qd)
-                .zip(s)
-                .all(|(a, b)| a.to_bits() == b.to_bits());
-        if agrees {
-            self.touching = self.arm_touches_object();
-        } else {
-            if restored {
-                self.set_state(&s[..PUSHER_NV], &s[PUSHER_NV..])?;
-            }
-            self.sim.forget_history();
-        }
+        let (q, qd) = s.split_at(PUSHER_NV);
+        let resumed = self
+            .sim
+            .resume(snapshot.engine.as_ref(), |sim| sim.set_state(q, qd))
+            .map_err(|e| EnvError::BadState(format!("pusher: {e}")));
+        self.read_state();
+        self.touching = resumed? && self.arm_touches_object();
         self.rng = snapshot.rng.clone();
         Ok(())
     }
@@ -566,12 +580,30 @@ pub struct PusherFile {
 /// Replays a recorded case: the state set as MuJoCo's, then every action; what sacsim's Pusher
 /// reports after each step, in the case file's layout.
 pub fn rollout_pusher(case: &PusherCase, options: PusherOptions) -> Result<PusherCase, EnvError> {
+    Ok(replay(case, options)?.0)
+}
+
+/// `tips_arm` and `object` after a step where MuJoCo's `xpos` puts them: at the start of the
+/// step's last physics step ([`Pusher::step_observed`]).
+type AsMujocoReports = [[f64; 3]; 2];
+
+/// [`rollout_pusher`], and after each step its [`AsMujocoReports`].
+fn replay(
+    case: &PusherCase,
+    options: PusherOptions,
+) -> Result<(PusherCase, Vec<AsMujocoReports>), EnvError> {
     let mut env = Pusher::new(options)?;
     env.set_state(&case.initial_qpos, &case.initial_qvel)?;
     let mut obs = vec![0.0; 23];
     let mut steps = Vec::with_capacity(case.actions.len());
+    let mut as_mujoco = Vec::with_capacity(case.actions.len());
+    let links = env.links;
     for a in &case.actions {
-        let [near, dist, ctrl] = env.step_unchecked(a)?;
+        let mut seen = [[0.0; 3]; 2];
+        let [near, dist, ctrl] = env.step_observed(a, |sim| {
+            seen = [links.tips_arm, links.object].map(|l| sim.link_pose(l).translation);
+        })?;
+        as_mujoco.push(seen);
         env.observe(&mut obs);
         steps.push(PusherStep {
             obs: obs.clone(),
@@ -587,18 +619,21 @@ pub fn rollout_pusher(case: &PusherCase, options: PusherOptions) -> Result<Pushe
             contact: env.touching(),
         });
     }
-    Ok(PusherCase {
+    let replayed = PusherCase {
         kind: case.kind.clone(),
         initial_qpos: case.initial_qpos.clone(),
         initial_qvel: case.initial_qvel.clone(),
         actions: case.actions.clone(),
         steps,
-    })
+    };
+    Ok((replayed, as_mujoco))
 }
 
 /// How close sacsim's Pusher comes to a recorded case.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct PusherFidelity {
+    /// Distance of `tips_arm` from the reference's after each step (m).
+    pub tip_errors: Vec<f64>,
     /// Mean distance of `tips_arm` from the reference's over the steps (m).
     pub mean_tip_error: f64,
     /// Largest such distance (m).
@@ -615,12 +650,16 @@ pub struct PusherFidelity {
     pub pushes: bool,
 }
 
-/// Replays `case` and compares it with what the reference recorded.
+/// Replays `case` and compares it with what the reference recorded. The positions compare at
+/// the instant the recording's are from: MuJoCo's `xpos` after `mj_step` is the kinematics of
+/// the start of its last physics step, 0.01 s before the state sacsim's Pusher observes (a
+/// quirk of Pusher-v5: 1-24 mm on the recorded cases; the returns compare as each env
+/// computes them).
 pub fn pusher_fidelity(
     case: &PusherCase,
     options: PusherOptions,
 ) -> Result<PusherFidelity, EnvError> {
-    let ours = rollout_pusher(case, options)?;
+    let (ours, as_mujoco) = replay(case, options)?;
     let dist = |a: &[f64], b: &[f64]| {
         a.iter()
             .zip(b)
@@ -628,11 +667,10 @@ pub fn pusher_fidelity(
             .sum::<f64>()
             .sqrt()
     };
-    let errors: Vec<f64> = ours
-        .steps
+    let errors: Vec<f64> = as_mujoco
         .iter()
         .zip(&case.steps)
-        .map(|(a, b)| dist(&a.tips_arm, &b.tips_arm))
+        .map(|(a, b)| dist(&a[0], &b.tips_arm))
         .collect();
     let n = errors.len().max(1) as f64;
     let last = |c: &PusherCase| c.steps.last().map(|s| s.object.clone()).unwrap_or_default();
@@ -644,11 +682,14 @@ pub fn pusher_fidelity(
     Ok(PusherFidelity {
         mean_tip_error: errors.iter().sum::<f64>() / n,
         max_tip_error: errors.iter().copied().fold(0.0, f64::max),
-        object_error: dist(&last(&ours)[..2], &reference_end[..2]),
+        object_error: as_mujoco
+            .last()
+            .map_or(0.0, |a| dist(&a[1][..2], &reference_end[..2])),
         object_moved: dist(&start, &reference_end[..2]),
         episode_return: ours.steps.iter().map(|s| s.reward).sum(),
         reference_return: case.steps.iter().map(|s| s.reward).sum(),
         pushes: case.steps.iter().any(|s| s.contact),
+        tip_errors: errors,
     })
 }
 
@@ -663,6 +704,7 @@ pub(crate) fn bind_params(
             PUSHER_SUBSTEPS,
             (1, crate::reach::REACH_MAX_REPEAT),
         )?,
+        engine: EngineKind::Rapier,
     };
     Ok((options, p.finish()?))
 }

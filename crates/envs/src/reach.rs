@@ -986,6 +986,7 @@ impl Reach {
                 [0.0; 3]
             },
             engine: spec.engine,
+            ..SimParameters::default()
         };
         let movable: Vec<sacsim_sim::JointInfo> =
             spec.description.movable_joints().cloned().collect();
@@ -1120,29 +1121,6 @@ impl Reach {
             state.extend_from_slice(&o.angvel);
         }
         state
-    }
-
-    /// Puts a [`Self::state_vector`] (checked: its length and finite values) into the env.
-    fn put_state(&mut self, s: &[f64]) -> Result<(), EnvError> {
-        let dof = self.arm.dof();
-        self.arm.set_state(&s[..dof], &s[dof..2 * dof])?;
-        self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
-        if self.spec.push.is_some() {
-            let o = &s[2 * dof + 3..];
-            let state = sacsim_sim::ObjectState {
-                pose: sacsim_sim::Transform {
-                    translation: [o[0], o[1], o[2]],
-                    rotation: [o[3], o[4], o[5], o[6]],
-                },
-                linvel: [o[7], o[8], o[9]],
-                angvel: [o[10], o[11], o[12]],
-            };
-            self.arm
-                .simulation_mut()
-                .set_object_state(0, &state)
-                .map_err(|e| EnvError::BadState(e.to_string()))?;
-        }
-        Ok(())
     }
 
     fn object(&self) -> sacsim_sim::ObjectState {
@@ -1555,32 +1533,31 @@ impl Env for Reach {
                 self.spec.id
             )));
         }
-        self.put_state(s)?;
+        let (q, qd) = (&s[..dof], &s[dof..2 * dof]);
         if object > 0 {
             // What follows a restore depends on the snapshot alone, whichever env it lands in:
             // the engine's history where the snapshot has one that agrees with its state (then
             // the steps continue bit for bit), else the state alone (a snapshot saved before
             // histories, or one whose state a caller edited), the contacts started afresh.
-            let restored = match &snapshot.engine {
-                Some(h) => self.arm.restore_history(h).map_err(|e| match e {
-                    EnvError::BadState(m) => EnvError::BadState(format!("{}: {m}", self.spec.id)),
-                    other => other,
-                })?,
-                None => false,
+            let o = &s[2 * dof + 3..];
+            let object = sacsim_sim::ObjectState {
+                pose: sacsim_sim::Transform {
+                    translation: [o[0], o[1], o[2]],
+                    rotation: [o[3], o[4], o[5], o[6]],
+                },
+                linvel: [o[7], o[8], o[9]],
+                angvel: [o[10], o[11], o[12]],
             };
-            let agrees = restored
-                && self
-                    .state_vector()
-                    .iter()
-                    .zip(s)
-                    .all(|(a, b)| a.to_bits() == b.to_bits());
-            if !agrees {
-                if restored {
-                    self.put_state(s)?;
-                }
-                self.arm.simulation_mut().forget_history();
-            }
+            self.arm
+                .resume(snapshot.engine.as_ref(), |sim| {
+                    sim.set_state(q, qd)?;
+                    sim.set_object_state(0, &object)
+                })
+                .map_err(|e| EnvError::BadState(format!("{}: {e}", self.spec.id)))?;
+        } else {
+            self.arm.set_state(q, qd)?;
         }
+        self.goal = [s[2 * dof], s[2 * dof + 1], s[2 * dof + 2]];
         self.rng = snapshot.rng.clone();
         Ok(())
     }

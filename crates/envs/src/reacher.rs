@@ -199,6 +199,7 @@ impl Reacher {
             substeps: options.substeps,
             gravity: [0.0, 0.0, -9.81],
             engine: options.engine,
+            ..SimParameters::default()
         };
         // Actions are the MuJoCo controls in [-1, 1]; the URDF's gear of 200 makes them torques.
         let control = ArmControl::Torque {

@@ -39,6 +39,7 @@ fn params(engine: EngineKind, substeps: usize) -> SimParameters {
         substeps,
         gravity: [0.0, 0.0, -9.81],
         engine,
+        ..SimParameters::default()
     }
 }
 

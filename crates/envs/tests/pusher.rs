@@ -168,6 +168,47 @@ fn the_recorded_cases_replay_against_mujoco() {
     }
 }
 
+/// The chain engine on MuJoCo's Euler, one step per 0.01 s as the recording's, gives back the
+/// contact-free cases: the tip to a nanometre on every step before MuJoCo's wrist touches its
+/// table (case 22, at step 97: the chain engine has no table), every case's mean within the
+/// 3 mm bar, the return within 0.1% (Pusher-v5's reward reads the positions of 0.01 s before
+/// the state; sacsim's the state's). What rapier misses there (README, "Pusher") is the
+/// recording's coarse integration, not the model. At four Euler steps per 0.01 s the same
+/// engine leaves the recording, so the figure tells the integrators apart.
+#[test]
+fn the_chain_engines_euler_gives_back_the_contact_free_cases() {
+    let chain = |substeps| PusherOptions {
+        substeps,
+        engine: sacsim_envs::EngineKind::Chain,
+    };
+    let mut clear = 0;
+    let mut finer_worst: f64 = 0.0;
+    for (i, case) in cases().cases.iter().enumerate() {
+        if case.steps.iter().any(|s| s.contact) {
+            continue;
+        }
+        clear += 1;
+        let f = pusher_fidelity(case, chain(1)).unwrap();
+        let e = (f.episode_return - f.reference_return).abs() / f.reference_return.abs();
+        let before_97 = f.tip_errors[..97].iter().copied().fold(0.0, f64::max);
+        eprintln!(
+            "case {i}: mean {:.3e} m, max {before_97:.3e} m before step 97, return error {e:.2e}",
+            f.mean_tip_error
+        );
+        assert!(
+            f.mean_tip_error < 3e-3 && before_97 < 1e-9 && e < 1e-3,
+            "case {i}: tip error mean {} m, max before step 97 {before_97} m, return error {e}",
+            f.mean_tip_error
+        );
+        finer_worst = finer_worst.max(pusher_fidelity(case, chain(4)).unwrap().mean_tip_error);
+    }
+    assert_eq!(clear, 12);
+    assert!(
+        finer_worst > 0.02,
+        "four Euler steps should leave the recording: worst mean tip error {finer_worst} m"
+    );
+}
+
 /// A snapshot restores the state and the random stream: the next episodes are the same.
 #[test]
 fn a_snapshot_restores_state_and_resets() {

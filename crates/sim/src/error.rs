@@ -236,6 +236,16 @@ pub enum SimError {
         /// What is wrong.
         message: String,
     },
+    /// An integrator asked of an engine that integrates its own way.
+    #[error(
+        "the {engine} engine integrates with its own semi-implicit substeps: integrator \"{integrator}\" is the chain engine's (use engine = \"chain\")"
+    )]
+    OwnIntegrator {
+        /// The engine.
+        engine: crate::EngineKind,
+        /// The integrator asked for.
+        integrator: crate::Integrator,
+    },
     /// Simulation parameters out of range.
     #[error("simulation parameter {field} is {value}: expected {expected}")]
     BadParameter {

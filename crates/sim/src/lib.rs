@@ -59,7 +59,7 @@ pub use description::{
     Geometry, JointInfo, JointKind, LinkInfo, MAX_MAGNITUDE, MIN_GEAR, RobotDescription,
     RobotFormat, SoftLimit, Transform, Visual, leaves_package, resolve_resource,
 };
-pub use engine::EngineKind;
+pub use engine::{EngineKind, Integrator};
 pub use error::{SimError, UrdfError};
 pub use history::{EngineHistory, fnv1a64};
 pub use mjcf::is_mjcf;

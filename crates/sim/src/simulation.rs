@@ -5,8 +5,8 @@ use std::path::Path;
 
 use crate::engine::Backend;
 use crate::{
-    Contact, EngineKind, ObjectInfo, ObjectState, RobotDescription, SimError, Surroundings,
-    Transform, UrdfError,
+    Contact, EngineKind, Integrator, ObjectInfo, ObjectState, RobotDescription, SimError,
+    Surroundings, Transform, UrdfError,
 };
 
 /// The former name of [`EngineKind`].
@@ -25,6 +25,10 @@ pub struct SimParameters {
     pub gravity: [f64; 3],
     /// The engine. Default [`EngineKind::Rapier`].
     pub engine: EngineKind,
+    /// The chain engine's integrator (MuJoCo's `<option integrator>`). Default
+    /// [`Integrator::Rk4`]. Rapier integrates its own semi-implicit substeps and takes only the
+    /// default here.
+    pub integrator: Integrator,
 }
 
 impl Default for SimParameters {
@@ -34,6 +38,7 @@ impl Default for SimParameters {
             substeps: 4,
             gravity: [0.0, 0.0, -9.81],
             engine: EngineKind::Rapier,
+            integrator: Integrator::Rk4,
         }
     }
 }
@@ -121,6 +126,12 @@ impl Simulation {
                 field: "substeps",
                 value: 0.0,
                 expected: "at least 1",
+            }));
+        }
+        if params.engine != EngineKind::Chain && params.integrator != Integrator::default() {
+            return Err(refuse(SimError::OwnIntegrator {
+                engine: params.engine,
+                integrator: params.integrator,
             }));
         }
         surroundings.validate().map_err(refuse)?;
@@ -240,6 +251,53 @@ impl Simulation {
     /// that do not decode.
     pub fn restore_history(&mut self, history: &crate::EngineHistory) -> Result<bool, SimError> {
         self.backend.restore_history(&history.bytes)
+    }
+
+    /// Continues from a snapshot so that what follows depends on the snapshot alone, whatever
+    /// this simulation did before: `put_state` sets the snapshot's state, then `history` is put
+    /// back if it was taken in that very state (joint and object states agree bit for bit), and
+    /// the steps continue bit for bit (`Ok(true)`). Otherwise (no history, one of another robot
+    /// or scene, or a state a caller edited after taking it) the state alone stays, with the
+    /// history forgotten ([`Self::forget_history`]): `Ok(false)`. [`SimError::BadHistory`] for
+    /// bytes that do not decode, and any error of `put_state`, leave the state put so far.
+    pub fn resume(
+        &mut self,
+        history: Option<&crate::EngineHistory>,
+        put_state: impl Fn(&mut Self) -> Result<(), SimError>,
+    ) -> Result<bool, SimError> {
+        put_state(self)?;
+        if let Some(history) = history {
+            let put = self.state_bits();
+            if self.restore_history(history)? {
+                if self.state_bits() == put {
+                    return Ok(true);
+                }
+                put_state(self)?;
+            }
+        }
+        self.forget_history();
+        Ok(false)
+    }
+
+    /// Every joint and object state number, as bits.
+    fn state_bits(&self) -> Vec<u64> {
+        let objects = (0..self.surroundings.objects.len()).map(|i| self.backend.object_state(i));
+        let mut bits: Vec<u64> = self
+            .q()
+            .iter()
+            .chain(&self.qd())
+            .map(|v| v.to_bits())
+            .collect();
+        for o in objects {
+            let numbers = o.pose.translation.iter().chain(&o.pose.rotation);
+            bits.extend(
+                numbers
+                    .chain(&o.linvel)
+                    .chain(&o.angvel)
+                    .map(|v| v.to_bits()),
+            );
+        }
+        bits
     }
 
     /// The free objects around the robot, in the order [`Self::object_state`] numbers them.

@@ -39,6 +39,7 @@ fn params(gravity: [f64; 3]) -> SimParameters {
         substeps: 4,
         gravity,
         engine: EngineKind::Rapier,
+        ..SimParameters::default()
     }
 }
 

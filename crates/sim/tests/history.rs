@@ -1,6 +1,7 @@
 //! An engine's history beyond the state: a rapier world with contacts, saved and put back into a
 //! fresh simulation, continues bit for bit where the state alone does not; a history from
-//! another scene is not used, and bytes that do not decode are an error.
+//! another scene is not used, and bytes that do not decode are an error; `resume` uses a history
+//! only in the state it was taken in.
 
 use std::path::Path;
 
@@ -48,6 +49,7 @@ fn scene(box_mass: f64) -> Simulation {
         substeps: 4,
         gravity: [0.0, 0.0, -9.81],
         engine: EngineKind::Rapier,
+        ..SimParameters::default()
     };
     let mut sim = Simulation::with_surroundings(robot, surroundings, params).unwrap();
     sim.set_state(&[0.0], &[1.0]).unwrap();
@@ -146,4 +148,64 @@ fn nothing_that_can_touch_means_no_history() {
     .unwrap();
     let sim = Simulation::new(robot, SimParameters::default()).unwrap();
     assert!(sim.history().is_none());
+}
+
+#[test]
+fn resume_uses_a_history_only_in_the_state_it_was_taken_in() {
+    let mut a = scene(0.5);
+    run(&mut a, 40);
+    let history = a.history().unwrap();
+    let (q, qd, object) = (a.q(), a.qd(), a.object_state(0).unwrap());
+    let put = |sim: &mut Simulation| {
+        sim.set_state(&q, &qd)?;
+        sim.set_object_state(0, &object)
+    };
+    let after_a = run(&mut a, 100);
+
+    // Its own state: bit for bit, whatever the simulation did before.
+    let mut b = scene(0.5);
+    run(&mut b, 7);
+    assert!(b.resume(Some(&history), put).unwrap());
+    assert_eq!(run(&mut b, 100), after_a, "resumed with its history");
+
+    // No history: the state alone, the same in a fresh simulation as in one mid-contact.
+    let mut fresh = scene(0.5);
+    assert!(!fresh.resume(None, put).unwrap());
+    let alone = run(&mut fresh, 100);
+    assert_ne!(
+        alone, after_a,
+        "the state alone should not continue bit for bit (else this test shows nothing)"
+    );
+    let mut busy = scene(0.5);
+    run(&mut busy, 60);
+    assert!(!busy.contacts().is_empty(), "mid-contact");
+    assert!(!busy.resume(None, put).unwrap());
+    assert_eq!(run(&mut busy, 100), alone, "no history: the state alone");
+
+    // A state edited after the history was taken: the history is not used.
+    let nudged_qd: Vec<f64> = qd.iter().map(|v| v + 1e-3).collect();
+    let nudged = |sim: &mut Simulation| {
+        sim.set_state(&q, &nudged_qd)?;
+        sim.set_object_state(0, &object)
+    };
+    let mut c = scene(0.5);
+    run(&mut c, 60);
+    assert!(!c.resume(Some(&history), nudged).unwrap());
+    let rapier_rounded: Vec<f64> = nudged_qd.iter().map(|v| *v as f32 as f64).collect();
+    assert_eq!(c.qd(), rapier_rounded, "the edited state stays");
+    let mut d = scene(0.5);
+    assert!(!d.resume(None, nudged).unwrap());
+    assert_eq!(run(&mut c, 100), run(&mut d, 100), "an edited state alone");
+
+    // A history of another scene is not used either.
+    let mut e = scene(0.7);
+    let mut f = scene(0.7);
+    run(&mut e, 60);
+    assert!(!e.resume(Some(&history), put).unwrap());
+    assert!(!f.resume(None, put).unwrap());
+    assert_eq!(
+        run(&mut e, 100),
+        run(&mut f, 100),
+        "another scene's history"
+    );
 }

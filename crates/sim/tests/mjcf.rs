@@ -37,6 +37,7 @@ fn params(dt: f64, substeps: usize) -> SimParameters {
         substeps,
         gravity: [0.0, 0.0, -9.81],
         engine: EngineKind::Rapier,
+        ..SimParameters::default()
     }
 }
 

@@ -429,6 +429,7 @@ fn engines_difference(
             substeps,
             gravity,
             engine,
+            ..SimParameters::default()
         };
         let mut sim = Simulation::new(d.clone(), params).unwrap();
         sim.set_state(q, qd).unwrap();
@@ -648,6 +649,7 @@ fn a_rotated_inertial_frame_is_honoured_on_both_engines() {
                     substeps: 4,
                     gravity: [0.0, 0.0, -9.81],
                     engine,
+                    ..SimParameters::default()
                 },
             )
             .unwrap();
@@ -662,4 +664,71 @@ fn a_rotated_inertial_frame_is_honoured_on_both_engines() {
             "{engine:?}: rotated frame {a:?}, by hand {b:?}"
         );
     }
+}
+
+/// The chain engine's Euler is MuJoCo's `mj_Euler`: on the spinner (inertia 0.03 + armature
+/// 0.02, gear 2) with strong damping D, each step of h is `a = (2 u - D qd) / (I + h D)`, then
+/// `qd += h a`, `q += h qd`, the damping implicit (explicit damping, `a = (2 u - D qd) / I`,
+/// would take another path: checked, so the test can tell them apart).
+#[test]
+fn chain_euler_steps_as_mujocos_semi_implicit_euler_with_implicit_damping() {
+    let damping = 2.0;
+    let text = std::fs::read_to_string(data("spinner.urdf"))
+        .unwrap()
+        .replace(
+            "<dynamics damping=\"0.05\"/>",
+            &format!("<dynamics damping=\"{damping}\"/>"),
+        );
+    let d = RobotDescription::from_str_with_base(&text, "spinner.urdf", &data("")).unwrap();
+    let (dt, substeps) = (0.01, 2);
+    let params = SimParameters {
+        dt,
+        substeps,
+        gravity: [0.0, 0.0, -9.81],
+        engine: sacsim_sim::EngineKind::Chain,
+        integrator: sacsim_sim::Integrator::Euler,
+    };
+    let mut sim = Simulation::new(d, params).unwrap();
+    sim.set_state(&[0.2], &[3.0]).unwrap();
+    let (inertia, h) = (0.03 + 0.02, dt / substeps as f64);
+    let (mut q, mut qd) = (0.2f64, 3.0f64);
+    let (mut q_explicit, mut qd_explicit) = (q, qd);
+    for k in 0..50 {
+        let u = 0.3 * (k as f64 * 0.2).sin();
+        sim.step(&[u]).unwrap();
+        for _ in 0..substeps {
+            qd += h * (2.0 * u - damping * qd) / (inertia + h * damping);
+            q += h * qd;
+            qd_explicit += h * (2.0 * u - damping * qd_explicit) / inertia;
+            q_explicit += h * qd_explicit;
+        }
+        let (got_q, got_qd) = (sim.q()[0], sim.qd()[0]);
+        assert!(
+            (got_q - q).abs() <= 1e-12 * q.abs().max(1.0)
+                && (got_qd - qd).abs() <= 1e-12 * qd.abs().max(1.0),
+            "step {k}: chain Euler ({got_q}, {got_qd}), mj_Euler's update ({q}, {qd})"
+        );
+    }
+    assert!(
+        (qd - qd_explicit).abs() > 1e-3 && (q - q_explicit).abs() > 1e-3,
+        "implicit and explicit damping should differ here: ({q}, {qd}) vs ({q_explicit}, {qd_explicit})"
+    );
+}
+
+/// Rapier integrates its own way: asking it for Euler is refused, naming the engine and the
+/// integrator.
+#[test]
+fn rapier_refuses_an_integrator() {
+    let params = SimParameters {
+        integrator: sacsim_sim::Integrator::Euler,
+        ..SimParameters::default()
+    };
+    let err = match Simulation::from_file(data("spinner.urdf"), params) {
+        Ok(_) => panic!("rapier should refuse integrator euler"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        err.contains("spinner.urdf") && err.contains("rapier") && err.contains("\"euler\""),
+        "{err}"
+    );
 }

@@ -646,6 +646,7 @@ fn a_joints_reference_is_read_or_refused_with_its_element() {
             substeps: 1,
             gravity: [0.0; 3],
             engine: sacsim_sim::EngineKind::Rapier,
+            ..sacsim_sim::SimParameters::default()
         },
     )
     .unwrap();

@@ -27,7 +27,7 @@ pub enum EngineKind {
     #[default]
     Rapier,
     /// sacsim's own reduced-coordinate engine for kinematic trees (f64): MuJoCo's equations of
-    /// motion, its RK4 integrator and its soft joint limits (every limit is soft; one without
+    /// motion, its RK4 or Euler integrator ([`Integrator`]) and its soft joint limits (every limit is soft; one without
     /// `<sacsim:soft_limit>` takes MuJoCo's defaults). No position servos. For MuJoCo-exact
     /// dynamics of contact-free, torque-driven trees: fidelity checks and fast training.
     Chain,
@@ -121,11 +121,51 @@ impl EngineKind {
                 surroundings,
                 params,
             )),
-            EngineKind::Chain => Box::new(
-                chain::Chain::new(description, params.gravity)?
-                    .with_steps(params.dt, params.substeps),
-            ),
+            EngineKind::Chain => {
+                Box::new(chain::Chain::new(description, params.gravity)?.with_steps(
+                    params.dt,
+                    params.substeps,
+                    params.integrator,
+                ))
+            }
         })
+    }
+}
+
+/// How the chain engine integrates a step: MuJoCo's `<option integrator>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Classic RK4 in `substeps` steps, laid out as MuJoCo's `mj_RungeKutta`. The default.
+    #[default]
+    Rk4,
+    /// MuJoCo's `Euler`: semi-implicit (the new velocity moves the position), the joints'
+    /// damping integrated implicitly (`M + h D`) as `mj_Euler` does, `substeps` steps of
+    /// `dt / substeps`. Gymnasium's Pusher-v5 is recorded with it, at one step of 0.01 s.
+    Euler,
+}
+
+impl Integrator {
+    /// Every integrator, the default first.
+    pub const ALL: [Integrator; 2] = [Integrator::Rk4, Integrator::Euler];
+
+    /// Every integrator's name, the default first.
+    pub const NAMES: &'static [&'static str] = &["rk4", "euler"];
+
+    /// The name used in options and files: `rk4` or `euler`.
+    pub fn as_str(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+
+    /// Parses [`Self::as_str`]'s names.
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|e| e.as_str() == name)
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 

@@ -1,5 +1,5 @@
-//! The chain engine's forward dynamics (smooth acceleration, then the limits) and its RK4
-//! integrator, laid out as MuJoCo's `mj_RungeKutta`.
+//! The chain engine's forward dynamics (smooth acceleration, then the limits) and its two
+//! integrators: RK4 laid out as MuJoCo's `mj_RungeKutta`, and MuJoCo's semi-implicit `mj_Euler`.
 
 use super::mass::{chol_solve, cholesky};
 use super::{Chain, Work};
@@ -76,5 +76,48 @@ impl Chain {
         self.work = w;
         self.stage_qd = stage_qd;
         self.stage_qdd = stage_qdd;
+    }
+}
+
+impl Chain {
+    /// Advances `substeps` steps of MuJoCo's `mj_Euler` of `dt / substeps` with controls `u`
+    /// held: the constrained acceleration `a` as [`Self::acceleration`] gives it, then, where a
+    /// joint is damped, `a = (M + h D)^-1 (gear u - D qd - c + J' f)` (its damping implicit),
+    /// `qd += h a` and `q += h qd` with the new velocity.
+    pub(super) fn integrate_euler(&mut self, u: &[f64], dt: f64, substeps: usize) {
+        let h = dt / substeps as f64;
+        let n = self.dof();
+        let damped = self.dofs.iter().any(|d| d.damping > 0.0);
+        let mut w = std::mem::take(&mut self.work);
+        let mut qdd = std::mem::take(&mut self.stage_qdd[0]);
+        let mut force = std::mem::take(&mut self.stage_qdd[1]);
+        for _ in 0..substeps {
+            w.kin.clone_from(&self.kin);
+            self.acceleration(&self.q, &self.qd, u, &mut w, &mut qdd, false);
+            if damped {
+                // The total force, smooth and constraint, that `M a` is.
+                for (i, d) in self.dofs.iter().enumerate() {
+                    force[i] = d.gear * u[i] - d.damping * self.qd[i] - w.tau[i];
+                }
+                for (&(j, side, _), f) in w.rows.iter().zip(&w.row_force) {
+                    force[j] += side * f;
+                }
+                for (i, d) in self.dofs.iter().enumerate() {
+                    w.mass[i * n + i] += h * d.damping;
+                }
+                cholesky(&mut w.chol, &w.mass, n);
+                chol_solve(&w.chol, &mut force, n);
+                qdd.copy_from_slice(&force);
+            }
+            for ((q, qd), a) in self.q.iter_mut().zip(&mut self.qd).zip(&qdd) {
+                *qd += h * a;
+                *q += h * *qd;
+            }
+            self.kinematics_into(&self.q, &mut w.kin);
+            std::mem::swap(&mut self.kin, &mut w.kin);
+        }
+        self.work = w;
+        self.stage_qdd[0] = qdd;
+        self.stage_qdd[1] = force;
     }
 }

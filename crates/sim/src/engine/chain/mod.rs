@@ -1,5 +1,5 @@
 //! sacsim's own engine for a kinematic tree of hinges and sliders: MuJoCo's equations of motion
-//! in reduced coordinates, its RK4 integrator and its soft joint limits, in f64.
+//! in reduced coordinates, its RK4 and Euler integrators and its soft joint limits, in f64.
 //!
 //! The state is `q`, `qd` (one entry per movable joint, file order). At a state, the engine
 //! computes what MuJoCo computes in `mj_forward` for a model without contacts:
@@ -15,7 +15,8 @@
 //!
 //! A step of `dt` is `substeps` classic RK4 steps laid out as MuJoCo's `mj_RungeKutta` does
 //! (stage states from the start state, the final update with the weighted stage velocities and
-//! accelerations). This engine's own rule: every limit is soft; one the file gives no
+//! accelerations), or, with [`Integrator::Euler`], `substeps` steps of MuJoCo's `mj_Euler`
+//! (`a = (M + h D)^-1 (M a)`, damping implicit, then `qd += h a`, `q += h qd`). This engine's own rule: every limit is soft; one the file gives no
 //! `<sacsim:soft_limit>` for (naming this engine or none) gets MuJoCo's default parameters.
 
 mod bias;
@@ -27,8 +28,8 @@ mod mass;
 use crate::engine::Backend;
 use crate::math::*;
 use crate::{
-    EngineKind, JointKind, PositionServo, RobotDescription, SimError, SimParameters, SoftLimit,
-    Transform,
+    EngineKind, Integrator, JointKind, PositionServo, RobotDescription, SimError, SimParameters,
+    SoftLimit, Transform,
 };
 use mass::{chol_solve, cholesky};
 
@@ -115,9 +116,10 @@ pub(crate) struct Chain {
     body_of_link: Vec<usize>,
     q: Vec<f64>,
     qd: Vec<f64>,
-    /// The timestep and the RK4 steps it is taken in.
+    /// The timestep, the steps it is taken in and how.
     dt: f64,
     substeps: usize,
+    integrator: Integrator,
     /// Kinematics at the current `q`.
     kin: Kinematics,
     work: Work,
@@ -261,6 +263,7 @@ impl Chain {
             qd: zeros.clone(),
             dt: SimParameters::default().dt,
             substeps: SimParameters::default().substeps,
+            integrator: Integrator::default(),
             kin,
             work,
             q0: zeros.clone(),
@@ -297,10 +300,11 @@ impl Chain {
         Ok(chain)
     }
 
-    /// The chain with timestep `dt` taken in `substeps` RK4 steps.
-    pub(crate) fn with_steps(mut self, dt: f64, substeps: usize) -> Self {
+    /// The chain with timestep `dt` taken in `substeps` steps of `integrator`.
+    pub(crate) fn with_steps(mut self, dt: f64, substeps: usize, integrator: Integrator) -> Self {
         self.dt = dt;
         self.substeps = substeps;
+        self.integrator = integrator;
         self
     }
 
@@ -332,7 +336,10 @@ impl Backend for Chain {
     }
 
     fn step(&mut self, controls: &[f64]) {
-        self.integrate(controls, self.dt, self.substeps);
+        match self.integrator {
+            Integrator::Rk4 => self.integrate(controls, self.dt, self.substeps),
+            Integrator::Euler => self.integrate_euler(controls, self.dt, self.substeps),
+        }
     }
 
     /// World pose of link `link` (file order) at the current state.
