@@ -372,9 +372,10 @@ pub(crate) const REACHER_REFERENCE: Reference = Reference {
     env: |params| crate::spec("reacher", params)?.make(),
 };
 
-/// The Pusher's reference: Gymnasium's Pusher-v5 on MuJoCo, approximated on rapier. The tracked
-/// point is `tips_arm`; the detail is the object's final position error as a fraction of the
-/// distance the reference moved it (10 mm floor); the hard group is the cases that push.
+/// The Pusher's reference: Gymnasium's Pusher-v5 on MuJoCo, approximated on rapier, or replayed
+/// contact-free on the chain engine's Euler (`--engine chain`). The tracked point is `tips_arm`;
+/// the detail is the object's final position error as a fraction of the distance the reference
+/// moved it (10 mm floor); the hard group is the cases that push.
 pub(crate) const PUSHER_REFERENCE: Reference = Reference {
     source: "the 24 built-in MuJoCo Pusher-v5 cases",
     cases: PUSHER_V5_MUJOCO_CASES,

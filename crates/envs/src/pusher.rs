@@ -140,7 +140,7 @@ impl Pusher {
                 "pusher substeps is 0: expected at least 1".into(),
             ));
         }
-        let description = model()?.clone();
+        let mut description = model()?.clone();
         let link = |name: &str| {
             description
                 .link_index(name)
@@ -161,7 +161,6 @@ impl Pusher {
             },
         };
         let chain = options.engine == EngineKind::Chain;
-        let mut description = description;
         // The chain engine's reference touches nothing: the arm's links and the object do not
         // collide with each other either.
         description.self_collision &= !chain;
