@@ -11,7 +11,10 @@
 #     recording's), as sacsim's rapier backend integrates them (an implicit spring per joint,
 #     switched in segments); or those soft limits applied as MuJoCo's Euler applies them: each
 #     joint's limit torque `-d I (a0 + b u + k x)` from the state at the start of the 0.01 s
-#     step, held over it, one joint at a time (meaningful at 1 substep, MuJoCo's scheme).
+#     step, held over it, one joint at a time (meaningful at 1 substep, MuJoCo's scheme); or
+#     solved together as MuJoCo solves them: the chain engine's limit rows (its M(q), bias and
+#     projected Gauss-Seidel) at rapier's state at the start of the step, their torques held
+#     over it.
 # The MuJoCo side of the same question is docs/bench/pusher_rapier_gap.py.
 #   bash docs/bench/pusher_rapier_gap.sh > docs/bench/pusher_rapier_gap.txt
 set -euo pipefail
@@ -191,6 +194,80 @@ explicit_limits() {
      /// Sets every soft limit's spring, damping and effort scale for its joint's current
 PATCH
 }
+coupled_limits() {
+  git apply <<'PATCH'
+--- a/crates/sim/src/engine/chain/mod.rs
++++ b/crates/sim/src/engine/chain/mod.rs
+@@ -316,6 +316,24 @@ impl Chain {
+     }
+ }
+ 
++impl Chain {
++    /// MuJoCo's limit torques at (q, qd) with controls u, its rows solved together.
++    pub(crate) fn limit_torques(&mut self, q: &[f64], qd: &[f64], u: &[f64]) -> Vec<f64> {
++        self.set_state(q, qd);
++        let n = self.dof();
++        let mut w = std::mem::take(&mut self.work);
++        w.kin.clone_from(&self.kin);
++        let mut qdd = vec![0.0; n];
++        self.acceleration(q, qd, u, &mut w, &mut qdd, false);
++        let mut t = vec![0.0; n];
++        for (&(j, side, _), f) in w.rows.iter().zip(&w.row_force) {
++            t[j] += side * f;
++        }
++        self.work = w;
++        t
++    }
++}
++
+ impl Backend for Chain {
+     fn dof(&self) -> usize {
+         self.dofs.len()
+--- a/crates/sim/src/engine/rapier/soft_limit.rs
++++ b/crates/sim/src/engine/rapier/soft_limit.rs
+@@ -89,22 +89,25 @@
+     /// where the joint crosses, not only at step boundaries. Segments keep substeps no longer
+     /// than the step's; a step that crosses nothing is one segment, as without soft limits.
+     pub(super) fn step_with_soft_limits(&mut self, controls: &[f64]) {
+-        // This variant: effort_scale[i] holds joint i's limit torque, added to its effort.
+-        let h = self.multibody.unwrap();
+-        let (mb, _) = self.world.multibody_joints.get_mut(h).unwrap();
+-        for (i, s) in self.slots.iter().enumerate() {
+-            self.effort_scale[i] = 0.0;
+-            let Some((soft, inertia)) = &s.soft else { continue };
+-            let q = mb.link(s.link).map_or(0.0, |l| l.joint.coords()[s.coord] as f64);
+-            let v = mb.generalized_velocity()[s.assembly] as f64;
+-            let effort = s.gear as f64 * controls[i];
+-            let (x, side) = if q > s.limits[1] { (q - s.limits[1], 1.0) } else if q < s.limits[0] { (s.limits[0] - q, -1.0) } else { continue };
+-            let (d, k, b) = soft.coefficients(x);
+-            let a0 = side * (effort - s.damping as f64 * v) / inertia;
+-            let f = a0 + b * side * v + k * x;
+-            if f > 0.0 {
+-                self.effort_scale[i] = (-side * d * inertia * f) as Real;
++        // This variant: the limit torques of MuJoCo's rows, solved together by the chain engine at rapier's state.
++        thread_local! {
++            static CHAIN: std::cell::RefCell<Option<crate::engine::chain::Chain>> = const { std::cell::RefCell::new(None) };
++        }
++        let q = self.q();
++        let mut qd = vec![0.0; q.len()];
++        crate::engine::Backend::qd_into(self, &mut qd);
++        let t = CHAIN.with(|c| {
++            let mut c = c.borrow_mut();
++            if c.is_none() {
++                *c = Some(
++                    crate::engine::chain::Chain::new(&self.description, self.params.gravity)
++                        .unwrap(),
++                );
+             }
++            c.as_mut().unwrap().limit_torques(&q, &qd, controls)
++        });
++        for i in 0..self.slots.len() {
++            self.effort_scale[i] = t[i] as Real;
+         }
+         self.apply_efforts(controls);
+         self.world.step();
+PATCH
+}
 stock() {
   cp "$RAPIER/src/dynamics/joint/multibody_joint/multibody.rs" vendor-rapier3d/src/dynamics/joint/multibody_joint/multibody.rs
 }
@@ -207,3 +284,8 @@ explicit_limits
 run "stock rapier, soft limits as MuJoCo's Euler applies them"
 coriolis
 run "explicit Coriolis, soft limits as MuJoCo's Euler applies them"
+stock
+coupled_limits
+run "stock rapier, soft limits solved together as MuJoCo does (the chain engine's rows at rapier's state)"
+coriolis
+run "explicit Coriolis, soft limits solved together as MuJoCo does (the chain engine's rows at rapier's state)"
