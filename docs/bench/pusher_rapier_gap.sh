@@ -14,7 +14,8 @@
 #     step, held over it, one joint at a time (meaningful at 1 substep, MuJoCo's scheme); or
 #     solved together as MuJoCo solves them: the chain engine's limit rows (its M(q), bias and
 #     projected Gauss-Seidel) at rapier's state at the start of the step, their torques held
-#     over it.
+#     over it. Last, that best variant once more with rapier in f64 (rapier3d-f64), to tell its
+#     f32 apart from the rest.
 # The MuJoCo side of the same question is docs/bench/pusher_rapier_gap.py.
 #   bash docs/bench/pusher_rapier_gap.sh > docs/bench/pusher_rapier_gap.txt
 set -euo pipefail
@@ -289,3 +290,19 @@ coupled_limits
 run "stock rapier, soft limits solved together as MuJoCo does (the chain engine's rows at rapier's state)"
 coriolis
 run "explicit Coriolis, soft limits solved together as MuJoCo does (the chain engine's rows at rapier's state)"
+# The same in f64: rapier3d-f64 0.36.1 (fetched through a throwaway manifest), renamed rapier3d,
+# with the Coriolis patch; rapier3d-mjcf and sacsim's contacts each name one f32 constant.
+mkdir -p "$WORK/f64/src"
+printf '[package]\nname = "f"\nversion = "0.1.0"\nedition = "2021"\n[dependencies]\nrapier3d-f64 = "=0.36.1"\n' > "$WORK/f64/Cargo.toml"
+echo 'fn main() {}' > "$WORK/f64/src/main.rs"
+RAPIER_F64=$(cd "$WORK/f64" && cargo metadata --format-version 1 | python3 -c 'import json,sys; print(next(p["manifest_path"] for p in json.load(sys.stdin)["packages"] if p["name"] == "rapier3d-f64").rsplit("/", 1)[0])')
+MJCF=$(cargo metadata --format-version 1 | python3 -c 'import json,sys; print(next(p["manifest_path"] for p in json.load(sys.stdin)["packages"] if p["name"] == "rapier3d-mjcf").rsplit("/", 1)[0])')
+rm -rf vendor-rapier3d
+cp -r "$RAPIER_F64" vendor-rapier3d
+rm -f vendor-rapier3d/Cargo.lock
+sed -i 's/^name = "rapier3d-f64"/name = "rapier3d"/; s/^name = "rapier3d_f64"/name = "rapier3d"/' vendor-rapier3d/Cargo.toml
+cp -r "$MJCF" vendor-rapier3d-mjcf
+sed -i 's/std::f32::consts::FRAC_PI_2)/std::f64::consts::FRAC_PI_2)/' vendor-rapier3d-mjcf/src/loader/geom.rs crates/sim/src/engine/rapier/contacts.rs
+printf 'rapier3d-mjcf = { path = "vendor-rapier3d-mjcf" }\n' >> Cargo.toml
+coriolis
+run "explicit Coriolis, soft limits solved together as MuJoCo does, rapier in f64"
