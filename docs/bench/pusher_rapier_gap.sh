@@ -306,3 +306,45 @@ sed -i 's/std::f32::consts::FRAC_PI_2)/std::f64::consts::FRAC_PI_2)/' vendor-rap
 printf 'rapier3d-mjcf = { path = "vendor-rapier3d-mjcf" }\n' >> Cargo.toml
 coriolis
 run "explicit Coriolis, soft limits solved together as MuJoCo does, rapier in f64"
+# And with each link's inertia handed to rapier as its principal frame. rapier-urdf builds a
+# link's mass properties with `MassProperties::with_inertia_matrix`, whose symmetric eigen
+# decomposition (glamx 0.3) falls back to the x axis when the cross products it normalises are
+# below an absolute 1e-20: the wrist flex link's tensor (1.34e-6, 2.39e-7, 1.34e-6 kg m^2) gets
+# its smallest moment on x, not y. A diagonal tensor is its own principal frame.
+inertia() {
+python3 - <<'PY'
+p = "crates/sim/src/engine/rapier/mod.rs"
+s = open(p).read()
+old = """            if link.inertial_origin.rotation != [0.0, 0.0, 0.0, 1.0] && link.mass > 0.0 {"""
+new = """            let diagonal = link.inertia[0][1] == 0.0 && link.inertia[0][2] == 0.0 && link.inertia[1][2] == 0.0;
+            if link.inertial_origin.rotation == [0.0, 0.0, 0.0, 1.0] && link.mass > 0.0 && diagonal {
+                let [x, y, z] = link.inertial_origin.translation.map(|v| v as Real);
+                let [ix, iy, iz] = [0, 1, 2].map(|k| link.inertia[k][k] as Real);
+                let props = MassProperties::with_principal_inertia_frame(
+                    Vector::new(x, y, z),
+                    link.mass as Real,
+                    Vector::new(ix, iy, iz),
+                    Rotation::IDENTITY,
+                );
+                if let Some(rb) = world.bodies.get_mut(h) {
+                    rb.set_additional_mass_properties(props, false);
+                }
+            } else if link.inertial_origin.rotation != [0.0, 0.0, 0.0, 1.0] && link.mass > 0.0 {"""
+assert s.count(old) == 1, "the rapier backend's mass-property loop changed: the patch needs a look"
+open(p, "w").write(s.replace(old, new))
+PY
+}
+inertia
+run "explicit Coriolis, soft limits solved together, each link's inertia as its principal frame, rapier in f64"
+# Back to this commit's crates and stock rapier in f32, then that fix alone, then all three.
+git checkout -q -- crates assets
+rm -rf vendor-rapier3d vendor-rapier3d-mjcf
+cp -r "$RAPIER" vendor-rapier3d
+sed -i '/^rapier3d-mjcf = { path = "vendor-rapier3d-mjcf" }$/d' Cargo.toml
+inertia
+run "stock rapier, hard limits, each link's inertia as its principal frame (the product with that fix alone)"
+soft_limits
+explicit_limits
+coupled_limits
+coriolis
+run "explicit Coriolis, soft limits solved together, each link's inertia as its principal frame, rapier in f32"

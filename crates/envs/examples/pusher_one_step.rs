@@ -2,7 +2,8 @@
 //! (which is MuJoCo's to 1e-11): a unit torque on each joint in turn, and how far rapier's joint
 //! velocities after the step are from the chain engine's, relative to the chain's. From rest
 //! there is no Coriolis term and no limit is near, so what differs is the mass matrix each
-//! engine builds from `assets/urdf/pusher.urdf`, or how a torque reaches the joints.
+//! engine builds from `assets/urdf/pusher.urdf`: rapier-urdf's import turns the wrist flex
+//! link's inertia (README, "Pusher": `docs/bench/pusher_rapier_gap.sh` measures the fix).
 //!
 //! `cargo run --release -p sacsim-envs --example pusher_one_step`
 
