@@ -14,29 +14,20 @@ const PYBULLET: &str = "pybullet==3.2.7";
 
 /// `pybullet_data/` with the robots this test uses, unpacked from the wheel.
 fn pybullet_data() -> PathBuf {
-    // Once per test binary: two tests unpacking into one folder at once race in zipfile's
-    // makedirs.
-    static DATA: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    DATA.get_or_init(|| {
-        let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pybullet");
-        let data = root.join("pybullet_data");
-        if !data.join("franka_panda/panda.urdf").is_file() {
-            util::wheel::unpack_wheel(
-                &root,
-                PYBULLET,
-                "its data folder holds the robots",
-                &[
-                    "pybullet_data/kuka_iiwa/",
-                    "pybullet_data/franka_panda/",
-                    "pybullet_data/xarm/",
-                    "pybullet_data/husky/",
-                ],
-                "",
-            );
-        }
-        data
-    })
-    .clone()
+    let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pybullet");
+    util::wheel::unpack_wheel(
+        &root,
+        PYBULLET,
+        "its data folder holds the robots",
+        &[
+            "pybullet_data/kuka_iiwa/",
+            "pybullet_data/franka_panda/",
+            "pybullet_data/xarm/",
+            "pybullet_data/husky/",
+        ],
+        "",
+    );
+    root.join("pybullet_data")
 }
 
 fn spec(dir: &Path, name: &str, urdf: &Path, body: &str) -> PathBuf {

@@ -11,7 +11,7 @@ mod util;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::{Mutex, OnceLock};
+use std::sync::OnceLock;
 
 use util::repo;
 
@@ -163,13 +163,8 @@ with tempfile.TemporaryDirectory() as d:
 print("ok", sacsim.__file__, final["mean_return"])
 "#;
 
-/// The two tests run one after the other: the pytest suite's two-worker tune test is timed by
-/// the machine, and the other test's installs on the second core starved one worker.
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-
 #[test]
 fn the_wheel_installs_and_works_without_rust() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("wheel-venv");
     let _ = std::fs::remove_dir_all(&dir);
     let python = venv(&dir);
@@ -222,7 +217,6 @@ fn the_wheel_installs_and_works_without_rust() {
 
 #[test]
 fn python_package_pytest_suite() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let python = venv_with_package();
     let bin = Path::new(env!("CARGO_BIN_EXE_sacsim"));
     let out = Command::new(&python)

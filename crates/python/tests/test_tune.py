@@ -96,7 +96,10 @@ def common(space, storage, out, name, steps=1200, seeds=2):
 
 def test_two_workers_share_one_study_and_best_reproduces_its_run(postgres, space, tmp_path):
     out = tmp_path / "runs"
-    args = common(space, postgres, out, "two") + ["--trials", 6, "--max-total-trials", 6, "--seed", 7]
+    # Each worker may take 4 of the study's 6: neither can run them all, so both take part whatever
+    # the start-up order on a loaded machine (a worker that started late once found the study
+    # already full), and together they ask for 8, so the study's cap has to stop them.
+    args = common(space, postgres, out, "two") + ["--trials", 4, "--max-total-trials", 6, "--seed", 7]
     a, b = worker(*args), worker(*args)
     finish(a), finish(b)
     study = optuna.load_study(study_name="two", storage=postgres)

@@ -16,25 +16,15 @@ const GYMNASIUM: &str = "gymnasium==1.4.0";
 
 /// `gymnasium/envs/mujoco/assets/` unpacked from the wheel.
 fn gymnasium_assets() -> PathBuf {
-    // Once per test binary: the tests run on threads, and two unpacking into one folder at once
-    // race in zipfile's makedirs (one fails with FileExistsError).
-    static ASSETS: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    ASSETS
-        .get_or_init(|| {
-            let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gymnasium-wheel");
-            let assets = root.join("gymnasium/envs/mujoco/assets");
-            if !assets.join("reacher.xml").is_file() {
-                wheel::unpack_wheel(
-                    &root,
-                    GYMNASIUM,
-                    "it holds the MJCF models",
-                    &["gymnasium/envs/mujoco/assets/"],
-                    ".xml",
-                );
-            }
-            assets
-        })
-        .clone()
+    let root = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("gymnasium-wheel");
+    wheel::unpack_wheel(
+        &root,
+        GYMNASIUM,
+        "it holds the MJCF models",
+        &["gymnasium/envs/mujoco/assets/"],
+        ".xml",
+    );
+    root.join("gymnasium/envs/mujoco/assets")
 }
 
 fn params(dt: f64, substeps: usize) -> SimParameters {
