@@ -199,6 +199,42 @@ impl Transform {
     }
 }
 
+/// The principal moments of an inertia tensor `inertia` given in the rotated frame `frame`, and
+/// the rotation `[x, y, z, w]` of its principal axes in the parent frame: `R diag R^T` is
+/// `rotate_inertia(frame, inertia)`. A diagonal tensor is already principal: its moments are its
+/// diagonal and its axes `frame`'s, exactly. Any other is decomposed in f64 (the axes right-handed,
+/// a moment below zero from rounding taken as zero).
+pub(crate) fn principal_inertia(frame: &Transform, inertia: &M3) -> (V3, [f64; 4]) {
+    let off = [
+        inertia[0][1],
+        inertia[0][2],
+        inertia[1][0],
+        inertia[1][2],
+        inertia[2][0],
+        inertia[2][1],
+    ];
+    if off.iter().all(|v| *v == 0.0) {
+        return (
+            [inertia[0][0], inertia[1][1], inertia[2][2]],
+            frame.rotation,
+        );
+    }
+    let i = rotate_inertia(frame, inertia);
+    let eigen = nalgebra::SymmetricEigen::new(nalgebra::Matrix3::from_fn(|r, c| {
+        // Symmetric by construction up to rounding: the mean of the two halves.
+        0.5 * (i[r][c] + i[c][r])
+    }));
+    let mut axes = eigen.eigenvectors;
+    if axes.determinant() < 0.0 {
+        axes.column_mut(2).neg_mut();
+    }
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(
+        &nalgebra::Rotation3::from_matrix_unchecked(axes),
+    );
+    let moments = eigen.eigenvalues.map(|e| e.max(0.0));
+    ([moments[0], moments[1], moments[2]], [q.i, q.j, q.k, q.w])
+}
+
 /// An inertia tensor given in a rotated frame (`frame.rotation`) expressed in the parent frame:
 /// `R I R^T`.
 pub(crate) fn rotate_inertia(frame: &Transform, inertia: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {

@@ -732,3 +732,139 @@ fn rapier_refuses_an_integrator() {
         "{err}"
     );
 }
+
+/// The largest difference, relative to the chain engine's, of the joint velocities rapier gives
+/// after one step of 0.01 s from rest with a unit torque on each joint in turn, without gravity,
+/// at mid-range (0.3 where a joint has no range). From rest there is no Coriolis term and no limit
+/// is near, so what the two engines can differ in is the mass matrix: the chain engine builds it
+/// from the description's inertias in f64.
+fn mass_matrix_difference(mut d: RobotDescription) -> f64 {
+    d.self_collision = false;
+    let pose: Vec<f64> = d
+        .movable_joints()
+        .map(|j| {
+            if j.lower.is_finite() && j.upper.is_finite() && j.lower < j.upper {
+                0.5 * (j.lower + j.upper)
+            } else {
+                0.3
+            }
+        })
+        .collect();
+    let sim = |engine, integrator| {
+        Simulation::new(
+            d.clone(),
+            SimParameters {
+                dt: 0.01,
+                substeps: 1,
+                gravity: [0.0; 3],
+                engine,
+                integrator,
+            },
+        )
+        .unwrap()
+    };
+    let mut rapier = sim(sacsim_sim::EngineKind::Rapier, Default::default());
+    let mut chain = sim(sacsim_sim::EngineKind::Chain, sacsim_sim::Integrator::Euler);
+    let n = rapier.dof();
+    assert_eq!(n, pose.len());
+    let rest = vec![0.0; n];
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let mut u = vec![0.0; n];
+        u[j] = 1.0;
+        for s in [&mut rapier, &mut chain] {
+            s.set_state(&pose, &rest).unwrap();
+            s.step(&u).unwrap();
+        }
+        let (r, c) = (rapier.qd(), chain.qd());
+        let norm = c.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(norm > 0.0, "joint {j} did not move");
+        for (x, y) in r.iter().zip(&c) {
+            worst = worst.max((x - y).abs() / norm);
+        }
+    }
+    worst
+}
+
+/// rapier's mass matrix is the one every bundled robot file describes ([`mass_matrix_difference`]
+/// to f32 precision, on every URDF under `assets/urdf/`). The Pusher's wrist flex link, whose
+/// principal frame rapier-urdf's own diagonalization turned by a quarter turn, was 2.6e-5 off; a
+/// wrong inertia on any link of any arm shows here.
+#[test]
+fn rapier_steps_the_mass_matrix_every_bundled_robot_describes() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(asset(""))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 6, "{files:?}");
+    for path in files {
+        let worst = mass_matrix_difference(RobotDescription::from_file(&path).unwrap());
+        eprintln!(
+            "{}: worst relative velocity difference {worst:.1e}",
+            path.display()
+        );
+        assert!(worst < 5e-6, "{}: {worst:.1e}", path.display());
+    }
+}
+
+/// The same for links whose tensors are full (products of inertia) or tiny with close moments,
+/// in frames rotated or not: rapier's principal frame is sacsim's f64 decomposition of each.
+#[test]
+fn rapier_steps_full_and_tiny_inertia_tensors_as_described() {
+    let links = [
+        // Full, in a rotated frame.
+        r#"<origin xyz="0.05 0.1 0" rpy="0.3 -0.7 1.1"/><mass value="2"/><inertia ixx="0.004" ixy="0.001" ixz="-0.0005" iyy="0.01" iyz="0.002" izz="0.02"/>"#,
+        // Full, in the link frame.
+        r#"<origin xyz="0 0.1 0.02" rpy="0 0 0"/><mass value="1"/><inertia ixx="0.003" ixy="-0.001" ixz="0" iyy="0.003" iyz="0.0004" izz="0.001"/>"#,
+        // The Pusher's wrist flex link: diagonal, tiny, the smallest moment on y.
+        r#"<origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.08"/><inertia ixx="1.338e-6" ixy="0" ixz="0" iyy="2.39e-7" iyz="0" izz="1.338e-6"/>"#,
+        // Tiny and diagonal in a rotated frame.
+        r#"<origin xyz="0.01 0 0" rpy="0 0.4 0.9"/><mass value="0.05"/><inertia ixx="4e-7" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1.1e-6"/>"#,
+    ];
+    for inertial in links {
+        // Three hinges on different axes, each carrying the link, so every moment is felt; a
+        // small armature keeps the chain from being dominated by it.
+        let text = format!(
+            r#"<robot name="r"><link name="base"/>
+<link name="a"><inertial>{inertial}</inertial></link>
+<link name="b"><inertial>{inertial}</inertial></link>
+<link name="c"><inertial>{inertial}</inertial></link>
+<joint name="j0" type="continuous"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/></joint>
+<joint name="j1" type="continuous"><parent link="a"/><child link="b"/><origin xyz="0 0.1 0"/><axis xyz="1 0 0"/></joint>
+<joint name="j2" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0 0.1 0"/><axis xyz="0 1 0"/></joint>
+</robot>"#
+        );
+        let d = RobotDescription::from_str_with_base(&text, "r.urdf", std::path::Path::new("."))
+            .unwrap();
+        let worst = mass_matrix_difference(d);
+        eprintln!("{inertial}: worst relative velocity difference {worst:.1e}");
+        assert!(worst < 5e-6, "{inertial}: {worst:.1e}");
+    }
+}
+
+/// Of the robots bundled with sacsim, only the Pusher has links whose principal inertia frame
+/// rapier-urdf's diagonalization gets wrong: the wrist flex link, and the object (which its two
+/// slides never turn). So only its physics on rapier moved when the backend began to set such
+/// frames itself: every other robot steps bit for bit as before, and its runs' env records are
+/// unchanged.
+#[test]
+fn only_the_pushers_wrist_flex_link_needs_its_inertia_frame_set_by_sacsim() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(asset(""))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    files.sort();
+    for path in files {
+        let d = RobotDescription::from_file(&path).unwrap();
+        let set = sacsim_sim::engine::inertia_set_by_sacsim(&d);
+        let expected: &[&str] = if path.ends_with("pusher.urdf") {
+            &["r_wrist_flex_link", "object"]
+        } else {
+            &[]
+        };
+        assert_eq!(set, expected, "{}", path.display());
+    }
+}

@@ -61,6 +61,98 @@ pub(crate) struct RapierBackend {
     has_soft_limits: bool,
 }
 
+/// A link's mass properties on rapier (`None` for a massless link), and whether sacsim set the
+/// principal frame itself.
+///
+/// rapier-urdf reads an `<inertial>`'s tensor as if in the link frame (it drops the `<origin
+/// rpy>`): the tensor is turned into the link frame here. It is then diagonalized as rapier-urdf
+/// does (`MassProperties::with_inertia_matrix`, glamx's f32 eigen solver), which every robot
+/// bundled with sacsim but one steps on, bit for bit as before. That solver can return a wrong
+/// principal frame for a tensor whose moments differ little in absolute terms: it takes X as an
+/// axis when the cross products it compares are below 1e-20, which turned the Pusher's
+/// `r_wrist_flex_link` (1.34e-6, 2.39e-7, 1.34e-6) by a quarter turn. Where its result does not
+/// give the tensor back (to 1e-4 of the largest moment), the principal frame of sacsim's own
+/// decomposition (exact for a diagonal tensor, f64 otherwise) is used.
+pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProperties, bool)> {
+    if link.mass <= 0.0 {
+        return None;
+    }
+    let com = {
+        let [x, y, z] = link.inertial_origin.translation.map(|v| v as Real);
+        Vector::new(x, y, z)
+    };
+    let mass = link.mass as Real;
+    let tensor = if link.inertial_origin.rotation == [0.0, 0.0, 0.0, 1.0] {
+        link.inertia
+    } else {
+        crate::math::rotate_inertia(&link.inertial_origin, &link.inertia)
+    };
+    let m = |r: usize, c: usize| tensor[r][c] as Real;
+    let imported = MassProperties::with_inertia_matrix(
+        com,
+        mass,
+        nalgebra::Matrix3::new(
+            m(0, 0),
+            m(0, 1),
+            m(0, 2),
+            m(1, 0),
+            m(1, 1),
+            m(1, 2),
+            m(2, 0),
+            m(2, 1),
+            m(2, 2),
+        )
+        .into(),
+    );
+    // The tensor the imported properties stand for, rebuilt in f64: R diag(moments) R^T.
+    let moments = imported.principal_inertia();
+    let q = imported.principal_inertia_local_frame;
+    let axes = Transform {
+        translation: [0.0; 3],
+        rotation: [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
+    };
+    let diag = [
+        [moments.x as f64, 0.0, 0.0],
+        [0.0, moments.y as f64, 0.0],
+        [0.0, 0.0, moments.z as f64],
+    ];
+    let rebuilt = crate::math::rotate_inertia(&axes, &diag);
+    let scale = (0..3).map(|i| tensor[i][i].abs()).fold(0.0, f64::max);
+    let off = (0..9)
+        .map(|k| (rebuilt[k / 3][k % 3] - tensor[k / 3][k % 3]).abs())
+        .fold(0.0, f64::max);
+    if off <= 1e-4 * scale {
+        return Some((imported, false));
+    }
+    let (moments, axes) = crate::math::principal_inertia(&link.inertial_origin, &link.inertia);
+    let [ix, iy, iz] = moments.map(|v| v as Real);
+    let frame = Transform {
+        translation: [0.0; 3],
+        rotation: axes,
+    };
+    Some((
+        MassProperties::with_principal_inertia_frame(
+            com,
+            mass,
+            Vector::new(ix, iy, iz),
+            contacts::to_pose(&frame).rotation,
+        ),
+        true,
+    ))
+}
+
+/// The links of `description` whose principal inertia frame the rapier backend sets itself,
+/// because rapier-urdf's diagonalization gets it wrong ([`link_mass_properties`]). A run's env
+/// record names them: a run recorded before sacsim set them stepped other physics.
+pub fn inertia_set_by_sacsim(description: &RobotDescription) -> Vec<String> {
+    description
+        .links
+        .iter()
+        .filter(|l| link_mass_properties(l).is_some_and(|(_, set)| set))
+        .map(|l| l.name.clone())
+        .collect()
+}
+
 impl RapierBackend {
     /// Builds the world of a validated description. The world takes one warm-up step
     /// (rapier's first step scales torques) and is then put back to `q = 0`, `qd = 0`.
@@ -103,29 +195,8 @@ impl RapierBackend {
             },
         );
         let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
-        // rapier-urdf reads an <inertial>'s tensor as if in the link frame and drops the
-        // <origin rpy>: a rotated inertial frame is turned into the link frame here.
         for (link, &h) in description.links.iter().zip(&link_bodies) {
-            if link.inertial_origin.rotation != [0.0, 0.0, 0.0, 1.0] && link.mass > 0.0 {
-                let i = crate::math::rotate_inertia(&link.inertial_origin, &link.inertia);
-                let [x, y, z] = link.inertial_origin.translation.map(|v| v as Real);
-                let m = |r: usize, c: usize| i[r][c] as Real;
-                let props = MassProperties::with_inertia_matrix(
-                    Vector::new(x, y, z),
-                    link.mass as Real,
-                    nalgebra::Matrix3::new(
-                        m(0, 0),
-                        m(0, 1),
-                        m(0, 2),
-                        m(1, 0),
-                        m(1, 1),
-                        m(1, 2),
-                        m(2, 0),
-                        m(2, 1),
-                        m(2, 2),
-                    )
-                    .into(),
-                );
+            if let Some((props, _)) = link_mass_properties(link) {
                 if let Some(rb) = world.bodies.get_mut(h) {
                     rb.set_additional_mass_properties(props, false);
                 }
