@@ -405,3 +405,39 @@ fn a_reacher_run_recorded_on_the_earlier_robot_file_still_matches() {
         "{e}"
     );
 }
+
+/// A Pusher run records that the rapier backend sets the principal inertia frame of two of its
+/// links itself (rapier-urdf's own was wrong for them). A run recorded before the backend did,
+/// on other physics, has no such entry: its resume is refused and its evaluation too, both
+/// naming the entry, with nothing touched; `--current-env` evaluates it on today's physics.
+#[test]
+fn a_pusher_run_recorded_before_the_inertia_fix_reads_as_other_physics() {
+    let tmp = TempDir::new("bound-pusher-inertia");
+    train_tiny(tmp.path(), "run", &["--env", "pusher"]);
+    let record_path = tmp.path().join("run/env/record.json");
+    let mut record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record_path).unwrap()).unwrap();
+    let key = sacsim_envs::RAPIER_INERTIA_KEY;
+    let physics = record["record"]["physics"]
+        .as_object_mut()
+        .expect("the record has a physics table");
+    let entry = physics
+        .remove(key)
+        .unwrap_or_else(|| panic!("{key} not recorded"));
+    assert!(
+        entry.as_str().unwrap().contains("r_wrist_flex_link")
+            && entry.as_str().unwrap().contains("object"),
+        "{entry}"
+    );
+    std::fs::write(&record_path, serde_json::to_string_pretty(&record).unwrap()).unwrap();
+    let before = snapshot(&tmp.path().join("run"));
+    let e = fails(tmp.path(), &["train", "--resume", "run", "--steps", "700"]);
+    assert!(e.contains(key) && e.contains("was not set"), "{e}");
+    let e = fails(tmp.path(), &["eval", "run", "--episodes", "1"]);
+    assert!(e.contains(key), "{e}");
+    assert_eq!(snapshot(&tmp.path().join("run")), before, "nothing touched");
+    ok(
+        tmp.path(),
+        &["eval", "run", "--episodes", "1", "--current-env"],
+    );
+}

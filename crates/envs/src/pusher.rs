@@ -730,6 +730,8 @@ pub(crate) fn registration() -> crate::Registration {
             "hidden".into(),
             toml::Value::Array(vec![toml::Value::Integer(128), toml::Value::Integer(128)]),
         );
+        let mut physics = bound.clone();
+        crate::record::add_engine_physics(&mut physics, model()?, options.engine);
         Ok(crate::EnvSpec {
             id: "pusher".into(),
             aliases: vec!["Pusher-v5".into()],
@@ -743,7 +745,7 @@ pub(crate) fn registration() -> crate::Registration {
             // Gymnasium registers Pusher-v5 with a reward threshold of 0.
             reward_threshold: Some(0.0),
             success_threshold: None,
-            physics: bound.clone(),
+            physics,
             params: bound,
             sources: vec![crate::SourceFile::new(
                 "robot",

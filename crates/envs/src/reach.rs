@@ -840,6 +840,7 @@ impl ReachSpec {
         if let Some(push) = &self.push {
             crate::push::physics(push, &mut p);
         }
+        crate::record::add_engine_physics(&mut p, &self.description, self.engine);
         p
     }
 

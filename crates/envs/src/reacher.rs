@@ -481,6 +481,8 @@ pub(crate) fn registration() -> crate::Registration {
             "hidden".into(),
             toml::Value::Array(vec![toml::Value::Integer(128), toml::Value::Integer(128)]),
         );
+        let mut physics = bound.clone();
+        crate::record::add_engine_physics(&mut physics, arm_description(), options.engine);
         Ok(crate::EnvSpec {
             id: "reacher".into(),
             aliases: vec!["Reacher-v5".into()],
@@ -491,7 +493,7 @@ pub(crate) fn registration() -> crate::Registration {
             max_episode_steps: REACHER_MAX_EPISODE_STEPS,
             reward_threshold: Some(REACHER_REWARD_THRESHOLD),
             success_threshold: None,
-            physics: bound.clone(),
+            physics,
             params: bound,
             sources: vec![
                 crate::SourceFile::new("robot", "assets/urdf/reacher.urdf (built in)", REACHER_URDF)

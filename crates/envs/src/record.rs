@@ -44,6 +44,30 @@ impl SourceFile {
 
 pub use sacsim_sim::fnv1a64;
 
+/// The key of an env's physics that names the links whose principal inertia frame the rapier
+/// backend sets itself ([`sacsim_sim::engine::inertia_set_by_sacsim`]). Absent where there are
+/// none (every robot bundled but the Pusher): a run recorded before the backend set them has no
+/// such key, so the Pusher's earlier runs read as recorded on other physics, which they were.
+pub const RAPIER_INERTIA_KEY: &str = "rapier_inertia_set_by_sacsim";
+
+/// Adds to `physics` what the engine `engine` does with `robot` beyond its file and parameters.
+pub(crate) fn add_engine_physics(
+    physics: &mut crate::EnvParams,
+    robot: &sacsim_sim::RobotDescription,
+    engine: sacsim_sim::EngineKind,
+) {
+    if engine != sacsim_sim::EngineKind::Rapier {
+        return;
+    }
+    let links = sacsim_sim::engine::inertia_set_by_sacsim(robot);
+    if !links.is_empty() {
+        physics.insert(
+            RAPIER_INERTIA_KEY.into(),
+            toml::Value::Array(links.into_iter().map(toml::Value::String).collect()),
+        );
+    }
+}
+
 /// One file of an [`EnvRecord`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecordedFile {
