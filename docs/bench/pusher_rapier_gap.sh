@@ -311,7 +311,14 @@ run "explicit Coriolis, soft limits solved together as MuJoCo does, rapier in f6
 # decomposition (glamx 0.3) falls back to the x axis when the cross products it normalises are
 # below an absolute 1e-20: the wrist flex link's tensor (1.34e-6, 2.39e-7, 1.34e-6 kg m^2) gets
 # its smallest moment on x, not y. A diagonal tensor is its own principal frame.
+# From 9be36e0 on, the product does this itself (`link_mass_properties` in the rapier backend):
+# on such a commit every row already has the fix, the inertia rows repeat the ones before them,
+# and the function says so. docs/bench/pusher_rapier_gap.txt is from before the fix.
 inertia() {
+if grep -q "fn link_mass_properties" crates/sim/src/engine/rapier/mod.rs; then
+    echo "(the rapier backend already sets each link's principal inertia frame: nothing to patch)"
+    return
+fi
 python3 - <<'PY'
 p = "crates/sim/src/engine/rapier/mod.rs"
 s = open(p).read()

@@ -2,8 +2,9 @@
 //! (which is MuJoCo's to 1e-11): a unit torque on each joint in turn, and how far rapier's joint
 //! velocities after the step are from the chain engine's, relative to the chain's. From rest
 //! there is no Coriolis term and no limit is near, so what differs is the mass matrix each
-//! engine builds from `assets/urdf/pusher.urdf`: rapier-urdf's import turns the wrist flex
-//! link's inertia (README, "Pusher": `docs/bench/pusher_rapier_gap.sh` measures the fix).
+//! engine builds from `assets/urdf/pusher.urdf`. Up to 2.6e-5 while rapier-urdf's import turned
+//! the wrist flex link's principal inertia frame by a quarter turn; f32 rounding since the rapier
+//! backend sets that frame itself (README, "Pusher"; `docs/bench/pusher_one_step.txt`).
 //!
 //! `cargo run --release -p sacsim-envs --example pusher_one_step`
 

@@ -733,6 +733,18 @@ fn rapier_refuses_an_integrator() {
     );
 }
 
+/// Every URDF under `assets/urdf/`, sorted.
+fn bundled_urdfs() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(asset(""))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 6, "{files:?}");
+    files
+}
+
 /// The largest difference, relative to the chain engine's, of the joint velocities rapier gives
 /// after one step of 0.01 s from rest with a unit torque on each joint in turn, without gravity,
 /// at mid-range (0.3 where a joint has no range). From rest there is no Coriolis term and no limit
@@ -792,14 +804,7 @@ fn mass_matrix_difference(mut d: RobotDescription) -> f64 {
 /// wrong inertia on any link of any arm shows here.
 #[test]
 fn rapier_steps_the_mass_matrix_every_bundled_robot_describes() {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(asset(""))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 6, "{files:?}");
-    for path in files {
+    for path in bundled_urdfs() {
         let worst = mass_matrix_difference(RobotDescription::from_file(&path).unwrap());
         eprintln!(
             "{}: worst relative velocity difference {worst:.1e}",
@@ -851,13 +856,7 @@ fn rapier_steps_full_and_tiny_inertia_tensors_as_described() {
 /// unchanged.
 #[test]
 fn only_the_pushers_wrist_flex_link_needs_its_inertia_frame_set_by_sacsim() {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(asset(""))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "urdf"))
-        .collect();
-    files.sort();
-    for path in files {
+    for path in bundled_urdfs() {
         let d = RobotDescription::from_file(&path).unwrap();
         let set = sacsim_sim::engine::inertia_set_by_sacsim(&d);
         let expected: &[&str] = if path.ends_with("pusher.urdf") {
