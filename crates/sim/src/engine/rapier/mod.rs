@@ -196,10 +196,10 @@ impl RapierBackend {
         );
         let link_bodies: Vec<RigidBodyHandle> = handles.links.iter().map(|l| l.body).collect();
         for (link, &h) in description.links.iter().zip(&link_bodies) {
-            if let Some((props, _)) = link_mass_properties(link) {
-                if let Some(rb) = world.bodies.get_mut(h) {
-                    rb.set_additional_mass_properties(props, false);
-                }
+            if let (Some((props, _)), Some(rb)) =
+                (link_mass_properties(link), world.bodies.get_mut(h))
+            {
+                rb.set_additional_mass_properties(props, false);
             }
         }
         let (object_bodies, owners) =
