@@ -255,3 +255,67 @@ pub(crate) fn rotate_inertia(frame: &Transform, inertia: &[[f64; 3]; 3]) -> [[f6
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `R diag R^T` of [`principal_inertia`]'s result, with `R` from its quaternion.
+    fn rebuilt(moments: V3, axes: [f64; 4]) -> M3 {
+        let frame = Transform {
+            translation: ZERO,
+            rotation: axes,
+        };
+        let diag = [
+            [moments[0], 0.0, 0.0],
+            [0.0, moments[1], 0.0],
+            [0.0, 0.0, moments[2]],
+        ];
+        rotate_inertia(&frame, &diag)
+    }
+
+    fn worst(a: &M3, b: &M3) -> f64 {
+        (0..9)
+            .map(|k| (a[k / 3][k % 3] - b[k / 3][k % 3]).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Both branches give the tensor back in the parent frame to f64 rounding, with unit,
+    /// right-handed axes: diagonal tensors (rotated frame or not) exactly as given, full ones
+    /// (and a diagonal one in a rotated frame that is full in the link frame) decomposed.
+    #[test]
+    fn principal_inertia_gives_the_tensor_back() {
+        let wrist = [
+            [1.338e-6, 0.0, 0.0],
+            [0.0, 2.39e-7, 0.0],
+            [0.0, 0.0, 1.338e-6],
+        ];
+        let full = [
+            [0.004, 0.001, -0.0005],
+            [0.001, 0.01, 0.002],
+            [-0.0005, 0.002, 0.02],
+        ];
+        let frames = [
+            Transform::IDENTITY,
+            Transform::from_xyz_rpy([0.1, 0.0, 0.0], [0.3, -0.7, 1.1]),
+            Transform::from_xyz_rpy(ZERO, [0.01, 0.0, 0.0]),
+        ];
+        for inertia in [wrist, full] {
+            for frame in &frames {
+                let (moments, axes) = principal_inertia(frame, &inertia);
+                let want = rotate_inertia(frame, &inertia);
+                let scale = want[0][0].max(want[1][1]).max(want[2][2]);
+                let err = worst(&rebuilt(moments, axes), &want);
+                assert!(err <= 1e-14 * scale, "{inertia:?} in {frame:?}: {err:e}");
+                let norm: f64 = axes.iter().map(|v| v * v).sum();
+                assert!((norm - 1.0).abs() < 1e-14, "{axes:?}");
+                assert!(moments.iter().all(|m| *m >= 0.0), "{moments:?}");
+            }
+        }
+        // A diagonal tensor keeps its moments and its frame, bit for bit.
+        let frame = &frames[1];
+        let (moments, axes) = principal_inertia(frame, &wrist);
+        assert_eq!(moments, [1.338e-6, 2.39e-7, 1.338e-6]);
+        assert_eq!(axes, frame.rotation);
+    }
+}

@@ -825,6 +825,9 @@ fn rapier_steps_full_and_tiny_inertia_tensors_as_described() {
         r#"<origin xyz="0 0.1 0.02" rpy="0 0 0"/><mass value="1"/><inertia ixx="0.003" ixy="-0.001" ixz="0" iyy="0.003" iyz="0.0004" izz="0.001"/>"#,
         // The Pusher's wrist flex link: diagonal, tiny, the smallest moment on y.
         r#"<origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.08"/><inertia ixx="1.338e-6" ixy="0" ixz="0" iyy="2.39e-7" iyz="0" izz="1.338e-6"/>"#,
+        // The same turned 0.01 rad about x, written full: rapier-urdf's frame is wrong for it
+        // too, and sacsim's decomposition runs in f64.
+        r#"<origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.08"/><inertia ixx="1.338e-6" ixy="0" ixz="0" iyy="2.3910989633671547e-07" iyz="-1.0989267347986527e-08" izz="1.3378901036632843e-06"/>"#,
         // Tiny and diagonal in a rotated frame.
         r#"<origin xyz="0.01 0 0" rpy="0 0.4 0.9"/><mass value="0.05"/><inertia ixx="4e-7" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1.1e-6"/>"#,
     ];

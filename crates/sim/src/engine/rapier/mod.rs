@@ -87,23 +87,7 @@ pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProper
     } else {
         crate::math::rotate_inertia(&link.inertial_origin, &link.inertia)
     };
-    let m = |r: usize, c: usize| tensor[r][c] as Real;
-    let imported = MassProperties::with_inertia_matrix(
-        com,
-        mass,
-        nalgebra::Matrix3::new(
-            m(0, 0),
-            m(0, 1),
-            m(0, 2),
-            m(1, 0),
-            m(1, 1),
-            m(1, 2),
-            m(2, 0),
-            m(2, 1),
-            m(2, 2),
-        )
-        .into(),
-    );
+    let imported = as_rapier_urdf_imports(com, mass, &tensor);
     // The tensor the imported properties stand for, rebuilt in f64: R diag(moments) R^T.
     let moments = imported.principal_inertia();
     let q = imported.principal_inertia_local_frame;
@@ -139,6 +123,28 @@ pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProper
         ),
         true,
     ))
+}
+
+/// Mass properties as rapier-urdf builds them from a link-frame tensor (in f32, diagonalized by
+/// `MassProperties::with_inertia_matrix`).
+fn as_rapier_urdf_imports(com: Vector, mass: Real, tensor: &[[f64; 3]; 3]) -> MassProperties {
+    let m = |r: usize, c: usize| tensor[r][c] as Real;
+    MassProperties::with_inertia_matrix(
+        com,
+        mass,
+        nalgebra::Matrix3::new(
+            m(0, 0),
+            m(0, 1),
+            m(0, 2),
+            m(1, 0),
+            m(1, 1),
+            m(1, 2),
+            m(2, 0),
+            m(2, 1),
+            m(2, 2),
+        )
+        .into(),
+    )
 }
 
 /// The links of `description` whose principal inertia frame the rapier backend sets itself,
@@ -718,5 +724,71 @@ impl Backend for RapierBackend {
             let link = mb.link_mut(s.link).expect("link of this multibody");
             link.joint.data.motors[i].target_pos = t as Real;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn link(inertia: [[f64; 3]; 3], origin: Transform) -> crate::LinkInfo {
+        crate::LinkInfo {
+            name: "l".into(),
+            mass: 0.08,
+            inertial_origin: origin,
+            inertia,
+            visuals: Vec::new(),
+            collisions: Vec::new(),
+        }
+    }
+
+    /// The largest element of (the tensor rapier is given - the link-frame tensor), over the
+    /// largest moment.
+    fn error(l: &crate::LinkInfo) -> f64 {
+        let (props, _) = link_mass_properties(l).expect("a link with mass");
+        let m = props.reconstruct_inertia_matrix();
+        let want = crate::math::rotate_inertia(&l.inertial_origin, &l.inertia);
+        let cols = [m.x_axis, m.y_axis, m.z_axis];
+        let mut worst: f64 = 0.0;
+        for (c, col) in cols.iter().enumerate() {
+            for (r, v) in [col.x, col.y, col.z].into_iter().enumerate() {
+                worst = worst.max((v as f64 - want[r][c]).abs());
+            }
+        }
+        worst / (0..3).map(|i| want[i][i]).fold(0.0, f64::max)
+    }
+
+    /// rapier-urdf's diagonalization is kept where it is right and replaced where it is not:
+    /// the Pusher's wrist flex tensor, diagonal or turned a little (so its decomposition runs
+    /// in f64), gets sacsim's frame; an ordinary tensor keeps rapier-urdf's. Either way rapier is
+    /// given the tensor to f32 precision.
+    #[test]
+    fn a_wrong_imported_principal_frame_is_replaced() {
+        let wrist = [
+            [1.338e-6, 0.0, 0.0],
+            [0.0, 2.39e-7, 0.0],
+            [0.0, 0.0, 1.338e-6],
+        ];
+        let turned = crate::math::rotate_inertia(
+            &Transform::from_xyz_rpy([0.0; 3], [0.01, 0.0, 0.0]),
+            &wrist,
+        );
+        let ordinary = [[0.02, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]];
+        for (inertia, set) in [(wrist, true), (turned, true), (ordinary, false)] {
+            let l = link(inertia, Transform::IDENTITY);
+            assert_eq!(
+                link_mass_properties(&l).map(|(_, s)| s),
+                Some(set),
+                "{inertia:?}"
+            );
+            assert!(error(&l) < 1e-6, "{inertia:?}: {:e}", error(&l));
+        }
+        // What rapier-urdf alone gives the wrist: its small moment on the wrong axis.
+        let imported = as_rapier_urdf_imports(Vector::ZERO, 0.08, &wrist);
+        let y = imported.reconstruct_inertia_matrix().y_axis.y as f64;
+        assert!(
+            (y - 2.39e-7).abs() > 0.5e-6,
+            "rapier-urdf now gets it right: {y:e}"
+        );
     }
 }
