@@ -853,17 +853,18 @@ fn rapier_steps_full_and_tiny_inertia_tensors_as_described() {
 }
 
 /// Of the robots bundled with sacsim, only the Pusher has links whose principal inertia frame
-/// rapier-urdf's diagonalization gets wrong: the wrist flex link, and the object (which its two
-/// slides never turn). So only its physics on rapier moved when the backend began to set such
-/// frames itself: every other robot steps bit for bit as before, and its runs' env records are
-/// unchanged.
+/// rapier-urdf's diagonalization gets wrong beyond f32 rounding: the wrist flex link (a quarter
+/// turn), the object (which its two slides never turn) and the shoulder pan link (3.3e-5 of its
+/// largest moment, two close moments). So only its physics on rapier moved when the backend
+/// began to set such frames itself: every other robot steps bit for bit as before, and its runs'
+/// env records are unchanged.
 #[test]
-fn only_the_pushers_wrist_flex_link_needs_its_inertia_frame_set_by_sacsim() {
+fn only_three_of_the_pushers_links_need_their_inertia_frame_set_by_sacsim() {
     for path in bundled_urdfs() {
         let d = RobotDescription::from_file(&path).unwrap();
         let set = sacsim_sim::engine::inertia_set_by_sacsim(&d);
         let expected: &[&str] = if path.ends_with("pusher.urdf") {
-            &["r_wrist_flex_link", "object"]
+            &["r_shoulder_pan_link", "r_wrist_flex_link", "object"]
         } else {
             &[]
         };

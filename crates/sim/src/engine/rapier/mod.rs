@@ -61,18 +61,26 @@ pub(crate) struct RapierBackend {
     has_soft_limits: bool,
 }
 
+/// How far, relative to its largest moment, the tensor rapier-urdf's import stands for may be from
+/// the description's and still be kept. Between the two groups measured on every URDF and MJCF
+/// model sacsim bundles or tests with: f32 rounding gives at most 6.5e-7, glamx's misses at least
+/// 1.2e-5.
+const IMPORT_TOLERANCE: f64 = 3e-6;
+
 /// A link's mass properties on rapier (`None` for a massless link), and whether sacsim set the
 /// principal frame itself.
 ///
 /// rapier-urdf reads an `<inertial>`'s tensor as if in the link frame (it drops the `<origin
 /// rpy>`): the tensor is turned into the link frame here. It is then diagonalized as rapier-urdf
-/// does (`MassProperties::with_inertia_matrix`, glamx's f32 eigen solver), which every robot
-/// bundled with sacsim but one steps on, bit for bit as before. That solver can return a wrong
-/// principal frame for a tensor whose moments differ little in absolute terms: it takes X as an
-/// axis when the cross products it compares are below 1e-20, which turned the Pusher's
-/// `r_wrist_flex_link` (1.34e-6, 2.39e-7, 1.34e-6) by a quarter turn. Where its result does not
-/// give the tensor back (to 1e-4 of the largest moment), the principal frame of sacsim's own
-/// decomposition (exact for a diagonal tensor, f64 otherwise) is used.
+/// does (`MassProperties::with_inertia_matrix`, glamx's f32 eigen solver), and kept where the
+/// result gives the tensor back to f32 rounding ([`IMPORT_TOLERANCE`] of the largest moment), so
+/// every robot bundled with sacsim but the Pusher steps bit for bit as before. Elsewhere the
+/// principal frame of sacsim's own decomposition (exact for a diagonal tensor, f64 otherwise) is
+/// used. glamx's solver misses in two ways: it takes X as an axis when the cross products it
+/// compares are below an absolute 1e-20, which turned the Pusher's `r_wrist_flex_link` (1.34e-6,
+/// 2.39e-7, 1.34e-6) by a quarter turn; and it loses up to 1.4e-4 of the largest moment on a
+/// tensor with two close moments in a rotated frame (a capsule's, as MuJoCo's `inertiafromgeom`
+/// gives it), measured on Gymnasium's MJCF models.
 pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProperties, bool)> {
     if link.mass <= 0.0 {
         return None;
@@ -105,7 +113,7 @@ pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProper
     let off = (0..9)
         .map(|k| (rebuilt[k / 3][k % 3] - tensor[k / 3][k % 3]).abs())
         .fold(0.0, f64::max);
-    if off <= 1e-4 * scale {
+    if off <= IMPORT_TOLERANCE * scale {
         return Some((imported, false));
     }
     let (moments, axes) = crate::math::principal_inertia(&link.inertial_origin, &link.inertia);
