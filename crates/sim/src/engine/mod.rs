@@ -13,7 +13,7 @@
 
 pub(crate) mod chain;
 pub(crate) mod rapier;
-pub use rapier::inertia_set_by_sacsim;
+pub use rapier::{inertia_import_errors, inertia_set_by_sacsim};
 
 use crate::{
     Contact, ObjectState, PositionServo, SimError, SimParameters, Surroundings, Transform,

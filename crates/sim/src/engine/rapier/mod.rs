@@ -63,8 +63,8 @@ pub(crate) struct RapierBackend {
 
 /// How far, relative to its largest moment, the tensor rapier-urdf's import stands for may be from
 /// the description's and still be kept. Between the two groups measured on every URDF and MJCF
-/// model sacsim bundles or tests with: f32 rounding gives at most 6.5e-7, glamx's misses at least
-/// 1.2e-5.
+/// model sacsim bundles or tests with (`docs/bench/inertia_import.txt`): f32 rounding gives at
+/// most 6.5e-7, glamx's misses 4.9e-6 and more.
 const IMPORT_TOLERANCE: f64 = 3e-6;
 
 /// A link's mass properties on rapier (`None` for a massless link), and whether sacsim set the
@@ -82,6 +82,31 @@ const IMPORT_TOLERANCE: f64 = 3e-6;
 /// tensor with two close moments in a rotated frame (a capsule's, as MuJoCo's `inertiafromgeom`
 /// gives it), measured on Gymnasium's MJCF models.
 pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProperties, bool)> {
+    let (imported, error) = rapier_urdf_import(link)?;
+    if error <= IMPORT_TOLERANCE {
+        return Some((imported, false));
+    }
+    let (moments, axes) = crate::math::principal_inertia(&link.inertial_origin, &link.inertia);
+    let [ix, iy, iz] = moments.map(|v| v as Real);
+    let frame = Transform {
+        translation: [0.0; 3],
+        rotation: axes,
+    };
+    Some((
+        MassProperties::with_principal_inertia_frame(
+            imported.local_com,
+            link.mass as Real,
+            Vector::new(ix, iy, iz),
+            contacts::to_pose(&frame).rotation,
+        ),
+        true,
+    ))
+}
+
+/// A link's mass properties as rapier-urdf's import builds them (its tensor turned into the
+/// link frame first), and how far the tensor they stand for is from the description's: the
+/// largest element of the difference over the largest moment, in f64. `None` for a massless link.
+fn rapier_urdf_import(link: &crate::LinkInfo) -> Option<(MassProperties, f64)> {
     if link.mass <= 0.0 {
         return None;
     }
@@ -89,13 +114,12 @@ pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProper
         let [x, y, z] = link.inertial_origin.translation.map(|v| v as Real);
         Vector::new(x, y, z)
     };
-    let mass = link.mass as Real;
     let tensor = if link.inertial_origin.rotation == [0.0, 0.0, 0.0, 1.0] {
         link.inertia
     } else {
         crate::math::rotate_inertia(&link.inertial_origin, &link.inertia)
     };
-    let imported = as_rapier_urdf_imports(com, mass, &tensor);
+    let imported = as_rapier_urdf_imports(com, link.mass as Real, &tensor);
     // The tensor the imported properties stand for, rebuilt in f64: R diag(moments) R^T.
     let moments = imported.principal_inertia();
     let q = imported.principal_inertia_local_frame;
@@ -113,24 +137,7 @@ pub(crate) fn link_mass_properties(link: &crate::LinkInfo) -> Option<(MassProper
     let off = (0..9)
         .map(|k| (rebuilt[k / 3][k % 3] - tensor[k / 3][k % 3]).abs())
         .fold(0.0, f64::max);
-    if off <= IMPORT_TOLERANCE * scale {
-        return Some((imported, false));
-    }
-    let (moments, axes) = crate::math::principal_inertia(&link.inertial_origin, &link.inertia);
-    let [ix, iy, iz] = moments.map(|v| v as Real);
-    let frame = Transform {
-        translation: [0.0; 3],
-        rotation: axes,
-    };
-    Some((
-        MassProperties::with_principal_inertia_frame(
-            com,
-            mass,
-            Vector::new(ix, iy, iz),
-            contacts::to_pose(&frame).rotation,
-        ),
-        true,
-    ))
+    Some((imported, off / scale))
 }
 
 /// Mass properties as rapier-urdf builds them from a link-frame tensor (in f32, diagonalized by
@@ -164,6 +171,18 @@ pub fn inertia_set_by_sacsim(description: &RobotDescription) -> Vec<String> {
         .iter()
         .filter(|l| link_mass_properties(l).is_some_and(|(_, set)| set))
         .map(|l| l.name.clone())
+        .collect()
+}
+
+/// Every link with mass of `description`, with how far rapier-urdf's import of its inertia is
+/// from the description's tensor (relative to the largest moment; the backend keeps the import up
+/// to 3e-6, f32 rounding), for a scan of robot files
+/// (`cargo run --release -p sacsim-sim --example inertia_import -- FILE...`).
+pub fn inertia_import_errors(description: &RobotDescription) -> Vec<(String, f64)> {
+    description
+        .links
+        .iter()
+        .filter_map(|l| rapier_urdf_import(l).map(|(_, e)| (l.name.clone(), e)))
         .collect()
 }
 
