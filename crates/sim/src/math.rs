@@ -235,6 +235,31 @@ pub(crate) fn principal_inertia(frame: &Transform, inertia: &M3) -> (V3, [f64; 4
     ([moments[0], moments[1], moments[2]], [q.i, q.j, q.k, q.w])
 }
 
+/// The tensor `R diag(moments) R^T` of principal moments along the axes rotated by `axes`
+/// (`[x, y, z, w]`): the other way of [`principal_inertia`].
+pub(crate) fn principal_tensor(moments: V3, axes: [f64; 4]) -> M3 {
+    let frame = Transform {
+        translation: ZERO,
+        rotation: axes,
+    };
+    let diag = [
+        [moments[0], 0.0, 0.0],
+        [0.0, moments[1], 0.0],
+        [0.0, 0.0, moments[2]],
+    ];
+    rotate_inertia(&frame, &diag)
+}
+
+/// How far inertia tensor `a` is from `want`: the largest element of the difference over the
+/// largest moment on `want`'s diagonal.
+pub(crate) fn inertia_difference(a: &M3, want: &M3) -> f64 {
+    let scale = (0..3).map(|i| want[i][i].abs()).fold(0.0, f64::max);
+    let off = (0..9)
+        .map(|k| (a[k / 3][k % 3] - want[k / 3][k % 3]).abs())
+        .fold(0.0, f64::max);
+    off / scale
+}
+
 /// An inertia tensor given in a rotated frame (`frame.rotation`) expressed in the parent frame:
 /// `R I R^T`.
 pub(crate) fn rotate_inertia(frame: &Transform, inertia: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
@@ -260,26 +285,6 @@ pub(crate) fn rotate_inertia(frame: &Transform, inertia: &[[f64; 3]; 3]) -> [[f6
 mod tests {
     use super::*;
 
-    /// `R diag R^T` of [`principal_inertia`]'s result, with `R` from its quaternion.
-    fn rebuilt(moments: V3, axes: [f64; 4]) -> M3 {
-        let frame = Transform {
-            translation: ZERO,
-            rotation: axes,
-        };
-        let diag = [
-            [moments[0], 0.0, 0.0],
-            [0.0, moments[1], 0.0],
-            [0.0, 0.0, moments[2]],
-        ];
-        rotate_inertia(&frame, &diag)
-    }
-
-    fn worst(a: &M3, b: &M3) -> f64 {
-        (0..9)
-            .map(|k| (a[k / 3][k % 3] - b[k / 3][k % 3]).abs())
-            .fold(0.0, f64::max)
-    }
-
     /// Both branches give the tensor back in the parent frame to f64 rounding, with unit,
     /// right-handed axes: diagonal tensors (rotated frame or not) exactly as given, full ones
     /// (and a diagonal one in a rotated frame that is full in the link frame) decomposed.
@@ -304,9 +309,8 @@ mod tests {
             for frame in &frames {
                 let (moments, axes) = principal_inertia(frame, &inertia);
                 let want = rotate_inertia(frame, &inertia);
-                let scale = want[0][0].max(want[1][1]).max(want[2][2]);
-                let err = worst(&rebuilt(moments, axes), &want);
-                assert!(err <= 1e-14 * scale, "{inertia:?} in {frame:?}: {err:e}");
+                let err = inertia_difference(&principal_tensor(moments, axes), &want);
+                assert!(err <= 1e-14, "{inertia:?} in {frame:?}: {err:e}");
                 let norm: f64 = axes.iter().map(|v| v * v).sum();
                 assert!((norm - 1.0).abs() < 1e-14, "{axes:?}");
                 assert!(moments.iter().all(|m| *m >= 0.0), "{moments:?}");

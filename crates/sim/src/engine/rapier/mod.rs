@@ -120,24 +120,18 @@ fn rapier_urdf_import(link: &crate::LinkInfo) -> Option<(MassProperties, f64)> {
         crate::math::rotate_inertia(&link.inertial_origin, &link.inertia)
     };
     let imported = as_rapier_urdf_imports(com, link.mass as Real, &tensor);
-    // The tensor the imported properties stand for, rebuilt in f64: R diag(moments) R^T.
-    let moments = imported.principal_inertia();
-    let q = imported.principal_inertia_local_frame;
-    let axes = Transform {
-        translation: [0.0; 3],
-        rotation: [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
-    };
-    let diag = [
-        [moments.x as f64, 0.0, 0.0],
-        [0.0, moments.y as f64, 0.0],
-        [0.0, 0.0, moments.z as f64],
-    ];
-    let rebuilt = crate::math::rotate_inertia(&axes, &diag);
-    let scale = (0..3).map(|i| tensor[i][i].abs()).fold(0.0, f64::max);
-    let off = (0..9)
-        .map(|k| (rebuilt[k / 3][k % 3] - tensor[k / 3][k % 3]).abs())
-        .fold(0.0, f64::max);
-    Some((imported, off / scale))
+    let error = crate::math::inertia_difference(&tensor_of(&imported), &tensor);
+    Some((imported, error))
+}
+
+/// The tensor mass properties stand for, rebuilt in f64 from their principal moments and frame.
+fn tensor_of(props: &MassProperties) -> [[f64; 3]; 3] {
+    let m = props.principal_inertia();
+    let q = props.principal_inertia_local_frame;
+    crate::math::principal_tensor(
+        [m.x as f64, m.y as f64, m.z as f64],
+        [q.x as f64, q.y as f64, q.z as f64, q.w as f64],
+    )
 }
 
 /// Mass properties as rapier-urdf builds them from a link-frame tensor (in f32, diagonalized by
@@ -769,20 +763,11 @@ mod tests {
         }
     }
 
-    /// The largest element of (the tensor rapier is given - the link-frame tensor), over the
-    /// largest moment.
+    /// How far the tensor rapier is given is from the link-frame tensor, over the largest moment.
     fn error(l: &crate::LinkInfo) -> f64 {
         let (props, _) = link_mass_properties(l).expect("a link with mass");
-        let m = props.reconstruct_inertia_matrix();
         let want = crate::math::rotate_inertia(&l.inertial_origin, &l.inertia);
-        let cols = [m.x_axis, m.y_axis, m.z_axis];
-        let mut worst: f64 = 0.0;
-        for (c, col) in cols.iter().enumerate() {
-            for (r, v) in [col.x, col.y, col.z].into_iter().enumerate() {
-                worst = worst.max((v as f64 - want[r][c]).abs());
-            }
-        }
-        worst / (0..3).map(|i| want[i][i]).fold(0.0, f64::max)
+        crate::math::inertia_difference(&tensor_of(&props), &want)
     }
 
     /// rapier-urdf's diagonalization is kept where it is right and replaced where it is not:
@@ -812,7 +797,7 @@ mod tests {
         }
         // What rapier-urdf alone gives the wrist: its small moment on the wrong axis.
         let imported = as_rapier_urdf_imports(Vector::ZERO, 0.08, &wrist);
-        let y = imported.reconstruct_inertia_matrix().y_axis.y as f64;
+        let y = tensor_of(&imported)[1][1];
         assert!(
             (y - 2.39e-7).abs() > 0.5e-6,
             "rapier-urdf now gets it right: {y:e}"
