@@ -534,6 +534,13 @@ fn fidelity_of(
     if let Some(e) = &args.engine {
         params.insert("engine".into(), toml::Value::String(e.clone()));
     }
+    let (env_sets, sac_sets) = crate::cli::split_sets(&args.set)?;
+    if let Some((k, _)) = sac_sets.first() {
+        bail!("--set {k}: `fidelity` takes the env's parameters only, as env.KEY=VALUE");
+    }
+    for (k, v) in &env_sets {
+        params.insert(k.clone(), crate::cli::toml_value(v));
+    }
     let settings = match args.substeps {
         Some(0) => bail!("--substeps 0: expected at least 1"),
         Some(n) => vec![n],

@@ -237,7 +237,8 @@ pub struct BenchArgs {
     /// `learn`: threads per training run.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
-    /// `learn`: config overrides as for `train --set`.
+    /// `learn`: config overrides as for `train --set`; `fidelity`: the env's parameters
+    /// (`env.KEY=VALUE`, e.g. `env.contacts=rigid` for the Pusher).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// `learn`: evaluation threshold on the mean return [default: the env's reward threshold,

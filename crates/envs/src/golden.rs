@@ -469,8 +469,9 @@ pub const PUSHER_OBJECT_FLOOR: f64 = 0.01;
 fn pusher_label(options: crate::PusherOptions) -> String {
     match options.engine {
         EngineKind::Rapier => format!(
-            "rapier, {} substeps per 0.01 s physics step, 5 physics steps per env step",
-            options.substeps
+            "rapier, {} substeps per 0.01 s physics step, 5 physics steps per env step, {} contacts",
+            options.substeps,
+            options.contacts.as_str()
         ),
         EngineKind::Chain => format!(
             "chain (MuJoCo's Euler, contact-free: the arm passes through the object), {} Euler steps per 0.01 s physics step, 5 physics steps per env step",

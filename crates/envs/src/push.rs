@@ -133,6 +133,7 @@ impl PushSpec {
                     rotation: [0.0, 0.0, 0.0, 1.0],
                 },
             }],
+            ..Default::default()
         }
     }
 

@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use sacsim_sim::{
-    BodyRef, EngineKind, Integrator, RobotDescription, Shape, SimParameters, Simulation,
-    StaticInfo, Surroundings, Transform,
+    BodyRef, ContactModel, EngineKind, Integrator, RobotDescription, Shape, SimParameters,
+    Simulation, SoftContacts, StaticInfo, Surroundings, Transform,
 };
 
 use crate::rng::{SimRng, rng_from_seed, uniform};
@@ -58,6 +58,8 @@ pub struct PusherOptions {
     /// object). Not a registered parameter: `bench fidelity --engine chain` and `rollout
     /// --engine chain` take it; a trained env is rapier's.
     pub engine: EngineKind,
+    /// How contacts push on rapier: MuJoCo's soft contacts (the default) or rapier's rigid ones.
+    pub contacts: PusherContacts,
 }
 
 impl Default for PusherOptions {
@@ -65,6 +67,43 @@ impl Default for PusherOptions {
         PusherOptions {
             substeps: PUSHER_SUBSTEPS,
             engine: EngineKind::Rapier,
+            contacts: PusherContacts::default(),
+        }
+    }
+}
+
+/// How the Pusher's contacts push (parameter `contacts`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum PusherContacts {
+    /// MuJoCo's soft, frictionless contacts, as Pusher-v5's model has them: the geoms' 2 mm
+    /// margins (4 mm between two geoms), MuJoCo's default `solref` and `solimp`
+    /// ([`sacsim_sim::SoftContacts`]). Its light object is then as soft to push as in MuJoCo.
+    #[default]
+    MuJoCo,
+    /// rapier's rigid contacts: the object takes the wrist's speed along the normal.
+    Rigid,
+}
+
+impl PusherContacts {
+    /// The parameter's values.
+    pub const NAMES: &'static [&'static str] = &["mujoco", "rigid"];
+
+    /// The parameter's value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PusherContacts::MuJoCo => "mujoco",
+            PusherContacts::Rigid => "rigid",
+        }
+    }
+
+    /// The contact model of the simulation.
+    pub fn model(self) -> ContactModel {
+        match self {
+            PusherContacts::MuJoCo => ContactModel::MuJoCo(SoftContacts {
+                margin: 2.0 * PUSHER_CONTACT_MARGIN,
+                ..SoftContacts::default()
+            }),
+            PusherContacts::Rigid => ContactModel::Rigid,
         }
     }
 }
@@ -180,6 +219,11 @@ impl Pusher {
             Surroundings {
                 objects: Vec::new(),
                 statics: if chain { Vec::new() } else { vec![table] },
+                contacts: if chain {
+                    ContactModel::Rigid
+                } else {
+                    options.contacts.model()
+                },
             },
             params,
         )
@@ -704,6 +748,10 @@ pub(crate) fn bind_params(
             (1, crate::reach::REACH_MAX_REPEAT),
         )?,
         engine: EngineKind::Rapier,
+        contacts: match p.choice("contacts", "mujoco", PusherContacts::NAMES)? {
+            "rigid" => PusherContacts::Rigid,
+            _ => PusherContacts::MuJoCo,
+        },
     };
     Ok((options, p.finish()?))
 }

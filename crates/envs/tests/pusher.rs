@@ -4,8 +4,8 @@
 //! reference to rounding, and the dynamics stay within the figures `bench fidelity` reports.
 
 use sacsim_envs::{
-    Env, EnvParams, PUSHER_RESET_MIN_DISTANCE, PUSHER_SLIDE_ORIGIN, Pusher, PusherCase, PusherFile,
-    PusherOptions, make, pusher_fidelity, rollout_pusher,
+    Env, EnvParams, PUSHER_RESET_MIN_DISTANCE, PUSHER_SLIDE_ORIGIN, Pusher, PusherCase,
+    PusherContacts, PusherFile, PusherOptions, make, pusher_fidelity, rollout_pusher,
 };
 
 fn cases() -> PusherFile {
@@ -39,6 +39,21 @@ fn the_registered_env_has_pusher_v5s_spaces_and_episode() {
     .unwrap()
     .to_string();
     assert!(e.contains("engine"), "{e}");
+    // `contacts`: MuJoCo's soft ones by default, rapier's rigid ones on request, and nothing else.
+    let spec = sacsim_envs::spec("pusher", &EnvParams::new()).unwrap();
+    assert_eq!(spec.physics["contacts"].as_str(), Some("mujoco"));
+    let rigid: EnvParams = [("contacts".to_string(), toml::Value::from("rigid"))].into();
+    assert_eq!(
+        sacsim_envs::spec("pusher", &rigid).unwrap().physics["contacts"].as_str(),
+        Some("rigid")
+    );
+    make("pusher", &rigid).unwrap().reset(Some(0)).unwrap();
+    let bad: EnvParams = [("contacts".to_string(), toml::Value::from("soft"))].into();
+    let e = make("pusher", &bad).err().unwrap().to_string();
+    assert!(
+        e.contains("contacts") && e.contains("\"mujoco\", \"rigid\""),
+        "{e}"
+    );
 }
 
 /// Every reset: the arm at zero with speeds in U(-0.005, 0.005), the object's slides in their
@@ -120,11 +135,12 @@ fn observations_and_rewards_are_laid_out_as_pusher_v5s() {
 
 /// The built-in cases replay with every quantity the task computes from the state matching the
 /// reference: the goal never moves, an untouched object stays where it started, the control
-/// cost is the reference's on every step; and the returns of the contact-free cases stay
-/// within 0.5% of MuJoCo's.
+/// cost is the reference's on every step; every return stays within 0.5% of MuJoCo's, the
+/// pushing cases' too, and most pushes move the object as MuJoCo moved it.
 #[test]
 fn the_recorded_cases_replay_against_mujoco() {
     let file = cases();
+    let mut ratios = Vec::new();
     assert_eq!(file.cases.len(), 24);
     for (i, case) in file.cases.iter().enumerate() {
         let ours = rollout_pusher(case, PusherOptions::default()).unwrap();
@@ -155,17 +171,29 @@ fn the_recorded_cases_replay_against_mujoco() {
         }
         let f = pusher_fidelity(case, PusherOptions::default()).unwrap();
         assert_eq!(f.pushes, pushes);
-        if !pushes {
-            let e = (f.episode_return - f.reference_return).abs() / f.reference_return.abs();
-            assert!(e < 0.005, "case {i}: return error {e}");
-        } else {
+        let e = (f.episode_return - f.reference_return).abs() / f.reference_return.abs();
+        assert!(e < 0.005, "case {i}: return error {e}");
+        if pushes {
             assert!(
                 f.object_moved > 0.02,
                 "case {i}: the reference pushed {}",
                 f.object_moved
             );
+            let ratio =
+                f.object_error / f.object_moved.max(sacsim_envs::golden::PUSHER_OBJECT_FLOOR);
+            assert!(
+                ratio < 1.2,
+                "case {i}: object error {ratio} of the distance moved"
+            );
+            ratios.push(ratio);
         }
     }
+    // MuJoCo's soft contacts push the object as MuJoCo does: 8 of the 12 pushes end within 30%
+    // of the distance MuJoCo moved it (the rest follow the arm's own gap, README "Pusher").
+    // On rapier's rigid contacts every push overshoots (8.6 times the distance at worst).
+    assert_eq!(ratios.len(), 12);
+    let close = ratios.iter().filter(|r| **r <= 0.3).count();
+    assert!(close >= 8, "{close} of 12 pushes within 30%: {ratios:?}");
 }
 
 /// The chain engine on MuJoCo's Euler, one step per 0.01 s as the recording's, gives back the
@@ -180,6 +208,7 @@ fn the_chain_engines_euler_gives_back_the_contact_free_cases() {
     let chain = |substeps| PusherOptions {
         substeps,
         engine: sacsim_envs::EngineKind::Chain,
+        ..PusherOptions::default()
     };
     let mut clear = 0;
     let mut finer_worst: f64 = 0.0;
@@ -238,23 +267,32 @@ fn a_snapshot_restores_state_and_resets() {
     assert_eq!(run(&mut other), first);
 }
 
-/// The first recorded case that pushes the object, and a Pusher at its initial state.
-fn first_pushing_case() -> (PusherCase, Pusher) {
+/// The first recorded case that pushes the object, and a Pusher with `contacts` at its initial
+/// state.
+fn first_pushing_case_with(contacts: PusherContacts) -> (PusherCase, Pusher) {
     let case = cases()
         .cases
         .into_iter()
         .find(|c| c.kind == "scripted")
         .expect("a pushing case");
-    let mut env = Pusher::new(PusherOptions::default()).unwrap();
+    let mut env = Pusher::new(PusherOptions {
+        contacts,
+        ..PusherOptions::default()
+    })
+    .unwrap();
     env.set_state(&case.initial_qpos, &case.initial_qvel)
         .unwrap();
     (case, env)
 }
 
+fn first_pushing_case() -> (PusherCase, Pusher) {
+    first_pushing_case_with(PusherContacts::default())
+}
+
 /// The first pushing case stepped until the arm first touches the object: the case, the env
 /// and how many of its actions it took.
-fn first_touch() -> (PusherCase, Pusher, usize) {
-    let (case, mut env) = first_pushing_case();
+fn first_touch_with(contacts: PusherContacts) -> (PusherCase, Pusher, usize) {
+    let (case, mut env) = first_pushing_case_with(contacts);
     let mut k = 0;
     while !env.touching() {
         env.step_unchecked(&case.actions[k]).unwrap();
@@ -267,6 +305,10 @@ fn first_touch() -> (PusherCase, Pusher, usize) {
     (case, env, k)
 }
 
+fn first_touch() -> (PusherCase, Pusher, usize) {
+    first_touch_with(PusherContacts::default())
+}
+
 /// The state's bits after each of `case`'s actions from the `k`-th on.
 fn steps_after(case: &PusherCase, k: usize, env: &mut Pusher) -> Vec<u64> {
     let mut out = Vec::new();
@@ -277,14 +319,36 @@ fn steps_after(case: &PusherCase, k: usize, env: &mut Pusher) -> Vec<u64> {
     out
 }
 
-/// Mid-push, the arm touching the object, a snapshot keeps rapier's contact history: an env
-/// restored from it takes the steps the first one took, bit for bit; from the state alone it
-/// does not (else this shows nothing).
+/// Mid-push on rapier's rigid contacts, the arm touching the object, a snapshot keeps rapier's
+/// contact history: an env restored from it takes the steps the first one took, bit for bit;
+/// from the state alone it does not (else this shows nothing).
 #[test]
 fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
-    let (case, mut env, k) = first_touch();
+    let (case, mut env, k) = first_touch_with(PusherContacts::Rigid);
     let snap = env.snapshot();
     assert!(snap.engine.is_some());
+    let run = |env: &mut Pusher| steps_after(&case, k, env);
+    let first = run(&mut env);
+    let rigid = PusherOptions {
+        contacts: PusherContacts::Rigid,
+        ..PusherOptions::default()
+    };
+    let mut other = Pusher::new(rigid).unwrap();
+    other.restore(&snap).unwrap();
+    assert_eq!(run(&mut other), first, "restored with the history");
+    let mut alone = snap.clone();
+    alone.engine = None;
+    other.restore(&alone).unwrap();
+    assert_ne!(run(&mut other), first, "the state alone");
+}
+
+/// MuJoCo's soft contacts are a function of the state at the start of each step: mid-push, a
+/// snapshot restores the same steps with or without rapier's history, in a fresh env and in the
+/// one it was taken from.
+#[test]
+fn soft_contacts_continue_from_the_state_alone() {
+    let (case, mut env, k) = first_touch();
+    let snap = env.snapshot();
     let run = |env: &mut Pusher| steps_after(&case, k, env);
     let first = run(&mut env);
     let mut other = Pusher::new(PusherOptions::default()).unwrap();
@@ -292,8 +356,15 @@ fn a_snapshot_taken_mid_push_continues_bit_for_bit() {
     assert_eq!(run(&mut other), first, "restored with the history");
     let mut alone = snap.clone();
     alone.engine = None;
-    other.restore(&alone).unwrap();
-    assert_ne!(run(&mut other), first, "the state alone");
+    let mut fresh = Pusher::new(PusherOptions::default()).unwrap();
+    fresh.restore(&alone).unwrap();
+    assert_eq!(run(&mut fresh), first, "the state alone, in a fresh env");
+    env.restore(&alone).unwrap();
+    assert_eq!(
+        run(&mut env),
+        first,
+        "the state alone, in the env it came from"
+    );
 }
 
 /// A snapshot without the engine's history (one saved before histories, or edited) restores to

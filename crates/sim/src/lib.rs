@@ -65,6 +65,6 @@ pub use history::{EngineHistory, fnv1a64};
 pub use mjcf::is_mjcf;
 pub use simulation::{Engine, PositionServo, SimParameters, Simulation};
 pub use surroundings::{
-    BodyRef, Collision, Contact, DEFAULT_FRICTION, ObjectInfo, ObjectState, Shape, StaticInfo,
-    Surroundings,
+    BodyRef, Collision, Contact, ContactModel, DEFAULT_FRICTION, ObjectInfo, ObjectState, Shape,
+    SoftContacts, StaticInfo, Surroundings,
 };

@@ -135,6 +135,7 @@ impl Simulation {
             }));
         }
         surroundings.validate().map_err(refuse)?;
+        surroundings.validate_robot(&description).map_err(refuse)?;
         let mut backend = params
             .engine
             .build(&description, &surroundings, &params)

@@ -185,6 +185,63 @@ pub struct Surroundings {
     pub objects: Vec<ObjectInfo>,
     /// Static scenery.
     pub statics: Vec<StaticInfo>,
+    /// How contacts push (rapier's rigid contacts by default).
+    pub contacts: ContactModel,
+}
+
+/// How contacts push on the rapier backend.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum ContactModel {
+    /// rapier's own: rigid, with friction, solved by its constraint solver.
+    #[default]
+    Rigid,
+    /// MuJoCo's soft contacts, frictionless (`condim 1`), computed by sacsim from parry3d's
+    /// geometry at the start of each step and held over it as MuJoCo's `Euler` does
+    /// ([`SoftContacts`]).
+    MuJoCo(SoftContacts),
+}
+
+/// MuJoCo's soft, frictionless contact (`condim 1`): one contact point per pair of shapes, active
+/// within `margin`, whose normal forces solve MuJoCo's regularized problem
+/// `min 0.5 f (A + R) f - f aref, f >= 0` over the contacts of a step, with `A = J M^-1 J^T`, the
+/// reference acceleration `aref = -b v - k d(x) x` and impedance `d(x)` of `solref`/`solimp` at
+/// the distance `x = dist - margin`, and the regularizer `R = (1 - d) / d * (w1 + w2)` from the
+/// two bodies' inverse weights at `q = 0` (MuJoCo's `body_invweight0`). A contact between a light
+/// body and anything is then as soft as MuJoCo makes it: Pusher-v5's 7.85 mg object gets `R` of
+/// about 6,700.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftContacts {
+    /// Contacts act within this distance (m): MuJoCo's `includemargin`, the sum of both geoms'
+    /// `margin`.
+    pub margin: f64,
+    /// `solref` and `solimp`, as a soft limit takes them. The time constant is at least twice the
+    /// step, as MuJoCo's `refsafe` sets it.
+    pub parameters: crate::SoftLimit,
+}
+
+impl Default for SoftContacts {
+    /// MuJoCo's defaults: no margin, `solref 0.02 1`, `solimp 0.9 0.95 0.001 0.5 2`.
+    fn default() -> Self {
+        SoftContacts {
+            margin: 0.0,
+            parameters: crate::SoftLimit::default(),
+        }
+    }
+}
+
+impl SoftContacts {
+    /// One contact's reference acceleration `aref` and regularizer `R`: distance `dist` (negative
+    /// when the shapes overlap), normal speed `vel` (positive apart), the two bodies' inverse
+    /// weights summed, and the step `dt`.
+    pub fn reference(&self, dist: f64, vel: f64, invweight: f64, dt: f64) -> (f64, f64) {
+        let x = dist - self.margin;
+        let mut p = self.parameters;
+        p.timeconst = p.timeconst.max(2.0 * dt);
+        let (d, k, b) = p.coefficients(x.abs());
+        let aref = -b * vel - k * x;
+        let r = ((1.0 - d) / d * invweight).max(1e-15);
+        (aref, r)
+    }
 }
 
 impl Surroundings {
@@ -218,6 +275,50 @@ impl Surroundings {
             s.shape.validate(&what)?;
             check_friction(&what, s.friction)?;
             check_pose(&what, &s.pose)?;
+        }
+        if let ContactModel::MuJoCo(soft) = &self.contacts {
+            let refuse = |what: String, message: String| Err(SimError::BadShape { what, message });
+            if !(soft.margin.is_finite() && (0.0..=1.0).contains(&soft.margin)) {
+                return refuse(
+                    "soft contacts".into(),
+                    format!("margin {}: expected [0, 1] m", soft.margin),
+                );
+            }
+            if let Some(o) = self.objects.first() {
+                return refuse(
+                    format!("object '{}'", o.name),
+                    "soft contacts act on the robot's links and static scenery: put a free object on slide or hinge joints of the robot, as Pusher-v5's object is".into(),
+                );
+            }
+            if let Some(s) = self.statics.iter().find(|s| s.friction != 0.0) {
+                return refuse(
+                    format!("static '{}'", s.name),
+                    format!(
+                        "its friction is {}: soft contacts are frictionless (MuJoCo's condim 1), expected 0",
+                        s.friction
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the robot's collision shapes against the contact model: soft contacts are
+    /// frictionless, so every friction must be 0.
+    pub fn validate_robot(&self, description: &crate::RobotDescription) -> Result<(), SimError> {
+        if !matches!(self.contacts, ContactModel::MuJoCo(_)) {
+            return Ok(());
+        }
+        for link in &description.links {
+            if let Some(c) = link.collisions.iter().find(|c| c.friction != 0.0) {
+                return Err(SimError::BadShape {
+                    what: format!("link '{}'", link.name),
+                    message: format!(
+                        "a collision's friction is {}: soft contacts are frictionless (MuJoCo's condim 1), expected 0",
+                        c.friction
+                    ),
+                });
+            }
         }
         Ok(())
     }

@@ -59,6 +59,7 @@ fn a_box_resting_on_a_plane_neither_sinks_nor_drifts() {
             pose: at(0.3, -0.2, half),
         }],
         statics: vec![ground()],
+        ..Default::default()
     };
     let mut sim =
         Simulation::with_surroundings(robot(BASE_ONLY), surroundings, params([0.0, 0.0, -9.81]))
@@ -115,6 +116,7 @@ fn ram_and_puck(ram_mass: f64, puck_mass: f64) -> Simulation {
             pose: at(0.3, 0.0, 0.0),
         }],
         statics: Vec::new(),
+        ..Default::default()
     };
     let mut sim =
         Simulation::with_surroundings(robot(&ram(ram_mass)), surroundings, params([0.0; 3]))
@@ -169,6 +171,7 @@ fn set_state_moves_the_links_colliders_and_a_new_world_remembers_no_contact() {
                 pose: at(0.02, 0.0, 0.0),
             }],
             statics: Vec::new(),
+            ..Default::default()
         };
         let mut sim =
             Simulation::with_surroundings(robot(&ram(1.0)), surroundings, params([0.0; 3]))
@@ -225,6 +228,7 @@ fn links_never_touch_their_parents_and_touch_each_other_only_when_asked() {
             pose: at(0.0, 0.0, -10.0),
             ..ground()
         }],
+        ..Default::default()
     };
     let links_touching = |text: &str| {
         let mut sim =
@@ -324,6 +328,7 @@ fn what_cannot_be_simulated_is_refused_by_name() {
     let surroundings = Surroundings {
         objects: Vec::new(),
         statics: vec![ground()],
+        ..Default::default()
     };
     let chain = SimParameters {
         engine: EngineKind::Chain,
@@ -347,6 +352,7 @@ fn what_cannot_be_simulated_is_refused_by_name() {
             pose: Transform::IDENTITY,
         }],
         statics: Vec::new(),
+        ..Default::default()
     };
     let e = Simulation::with_surroundings(robot(BASE_ONLY), bad.clone(), params([0.0; 3]))
         .unwrap_err()
@@ -470,6 +476,7 @@ fn collision_meshes_collide_as_their_convex_hulls() {
         let surroundings = Surroundings {
             objects: vec![],
             statics: vec![ground()],
+            ..Default::default()
         };
         let mut sim =
             Simulation::with_surroundings(d, surroundings, params([0.0, 0.0, -9.81])).unwrap();

@@ -43,6 +43,7 @@ fn scene(box_mass: f64) -> Simulation {
                 rotation: [0.0, 0.0, 0.0, 1.0],
             },
         }],
+        ..Default::default()
     };
     let params = SimParameters {
         dt: 0.01,

@@ -32,6 +32,29 @@ impl Chain {
         self.limit_forces(q, qd, w, qdd);
     }
 
+    /// MuJoCo's smooth acceleration at `(q, qd)` with controls `u` (no limits: what a contact's
+    /// force adds to), into `qdd`; it also leaves this state in the chain.
+    pub(crate) fn smooth_acceleration(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        u: &[f64],
+        qdd: &mut [f64],
+    ) {
+        let n = self.dof();
+        self.set_state(q, qd);
+        let mut w = std::mem::take(&mut self.work);
+        w.kin.clone_from(&self.kin);
+        self.mass_matrix(&mut w);
+        self.bias(qd, &mut w);
+        for (i, d) in self.dofs.iter().enumerate() {
+            qdd[i] = d.gear * u[i] - d.damping * qd[i] - w.tau[i];
+        }
+        cholesky(&mut w.chol, &w.mass, n);
+        chol_solve(&w.chol, qdd, n);
+        self.work = w;
+    }
+
     /// Advances `substeps` RK4 steps of `dt / substeps` with controls `u` held.
     pub(super) fn integrate(&mut self, u: &[f64], dt: f64, substeps: usize) {
         let h = dt / substeps as f64;

@@ -153,6 +153,12 @@ pub(super) fn insert_colliders(
         return (objects, owners);
     }
     let groups = ContactClasses::of(description);
+    // With soft contacts, sacsim computes every contact's force: rapier's solver leaves them
+    // alone, and its narrow phase still reports them.
+    let soft = super::soft_contacts::SoftContactState::is_on(&surroundings.contacts);
+    let solver = |g: InteractionGroups| {
+        if soft { InteractionGroups::none() } else { g }
+    };
     for (i, (link, &body)) in description.links.iter().zip(link_bodies).enumerate() {
         for c in &link.collisions {
             let g = groups.of_bits(c.contype, c.conaffinity);
@@ -160,7 +166,7 @@ pub(super) fn insert_colliders(
                 collider(&c.shape, &c.origin, c.friction)
                     .density(0.0)
                     .collision_groups(g)
-                    .solver_groups(g),
+                    .solver_groups(solver(g)),
                 body,
                 &mut world.bodies,
             );
@@ -177,7 +183,7 @@ pub(super) fn insert_colliders(
             collider(&o.shape, &Transform::IDENTITY, o.friction)
                 .mass(o.mass as Real)
                 .collision_groups(groups.of_bits(1, 1))
-                .solver_groups(groups.of_bits(1, 1)),
+                .solver_groups(solver(groups.of_bits(1, 1))),
             body,
             &mut world.bodies,
         );
@@ -188,7 +194,7 @@ pub(super) fn insert_colliders(
         let h = world.colliders.insert(
             collider(&s.shape, &s.pose, s.friction)
                 .collision_groups(groups.of_bits(1, 1))
-                .solver_groups(groups.of_bits(1, 1)),
+                .solver_groups(solver(groups.of_bits(1, 1))),
         );
         owners.insert(h, BodyRef::Static(i));
     }

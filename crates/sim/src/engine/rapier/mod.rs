@@ -5,6 +5,7 @@
 //! ([`contacts`]).
 
 mod contacts;
+mod soft_contacts;
 mod soft_limit;
 
 use rapier3d::prelude::*;
@@ -59,6 +60,8 @@ pub(crate) struct RapierBackend {
     effort_scale: Vec<Real>,
     /// Whether any joint has a soft limit (then steps run in segments).
     has_soft_limits: bool,
+    /// MuJoCo's soft contacts, when the surroundings ask for them.
+    soft: soft_contacts::SoftContactState,
 }
 
 /// How far, relative to its largest moment, the tensor rapier-urdf's import stands for may be from
@@ -338,6 +341,7 @@ impl RapierBackend {
             displacement: vec![0.0; dof],
             effort_scale: vec![1.0; dof],
             has_soft_limits,
+            soft: Default::default(),
         };
         let zeros = vec![0.0; dof];
         // The warm-up step runs with every collider disabled: the contacts it would find (the
@@ -348,6 +352,7 @@ impl RapierBackend {
         backend.set_colliders_enabled(true);
         backend.set_state(&zeros, &zeros);
         backend.place_objects();
+        backend.set_up_soft_contacts();
         backend
     }
 
@@ -452,6 +457,7 @@ impl RapierBackend {
                 rb.reset_torques(false);
             }
         }
+        self.apply_soft_contacts();
         let Some(h) = self.multibody else {
             return;
         };
@@ -620,6 +626,7 @@ impl Backend for RapierBackend {
     }
 
     fn step(&mut self, controls: &[f64]) {
+        self.compute_soft_contacts(controls);
         if self.has_soft_limits {
             self.step_with_soft_limits(controls);
         } else {
