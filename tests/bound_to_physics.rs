@@ -406,29 +406,23 @@ fn a_reacher_run_recorded_on_the_earlier_robot_file_still_matches() {
     );
 }
 
-/// A Pusher run records that the rapier backend sets the principal inertia frame of two of its
-/// links itself (rapier-urdf's own was wrong for them). A run recorded before the backend did,
-/// on other physics, has no such entry: its resume is refused and its evaluation too, both
-/// naming the entry, with nothing touched; `--current-env` evaluates it on today's physics.
-#[test]
-fn a_pusher_run_recorded_before_the_inertia_fix_reads_as_other_physics() {
-    let tmp = TempDir::new("bound-pusher-inertia");
+/// A Pusher run whose `env/record.json` lacks the physics entry `key` (as one recorded before
+/// sacsim recorded it), its entry checked by `check`: its resume is refused and its evaluation
+/// too, both naming the entry, with nothing touched; `--current-env` evaluates it on today's
+/// physics.
+fn a_pusher_run_without(key: &str, check: impl Fn(&serde_json::Value)) {
+    let tmp = TempDir::new(&format!("bound-pusher-{key}"));
     train_tiny(tmp.path(), "run", &["--env", "pusher"]);
     let record_path = tmp.path().join("run/env/record.json");
     let mut record: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&record_path).unwrap()).unwrap();
-    let key = sacsim_envs::RAPIER_INERTIA_KEY;
     let physics = record["record"]["physics"]
         .as_object_mut()
         .expect("the record has a physics table");
     let entry = physics
         .remove(key)
         .unwrap_or_else(|| panic!("{key} not recorded"));
-    assert!(
-        entry.as_str().unwrap().contains("r_wrist_flex_link")
-            && entry.as_str().unwrap().contains("object"),
-        "{entry}"
-    );
+    check(&entry);
     std::fs::write(&record_path, serde_json::to_string_pretty(&record).unwrap()).unwrap();
     let before = snapshot(&tmp.path().join("run"));
     let e = fails(tmp.path(), &["train", "--resume", "run", "--steps", "700"]);
@@ -440,4 +434,29 @@ fn a_pusher_run_recorded_before_the_inertia_fix_reads_as_other_physics() {
         tmp.path(),
         &["eval", "run", "--episodes", "1", "--current-env"],
     );
+}
+
+/// A Pusher run records that the rapier backend sets the principal inertia frame of three of
+/// its links itself (rapier-urdf's own was wrong for them); a run recorded before the backend
+/// did, on other physics, has no such entry and reads as recorded on other physics.
+#[test]
+fn a_pusher_run_recorded_before_the_inertia_fix_reads_as_other_physics() {
+    a_pusher_run_without(sacsim_envs::RAPIER_INERTIA_KEY, |entry| {
+        assert!(
+            entry.as_str().unwrap().contains("r_wrist_flex_link")
+                && entry.as_str().unwrap().contains("object"),
+            "{entry}"
+        );
+    });
+}
+
+/// A Pusher run records its contact model (`contacts = "mujoco"`, MuJoCo's soft contacts); one
+/// recorded before the Pusher had them pushed with rapier's rigid contacts, has no such entry,
+/// and reads as recorded on other physics.
+#[test]
+fn a_pusher_run_recorded_before_soft_contacts_reads_as_other_physics() {
+    a_pusher_run_without("contacts", |entry| {
+        // Recorded as TOML text.
+        assert_eq!(entry.as_str(), Some("\"mujoco\""), "{entry}");
+    });
 }
