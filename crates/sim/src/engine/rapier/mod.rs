@@ -2,7 +2,8 @@
 //! applied for exactly one step, rapier's hard limits and implicit PD joint motors, and
 //! sacsim's segmented soft limits on top ([`soft_limit`]); contacts between the links'
 //! collision primitives, free objects and static scenery when there is something to touch
-//! ([`contacts`]).
+//! ([`contacts`]), pushing with rapier's rigid contacts or with MuJoCo's soft ones computed by
+//! sacsim ([`soft_contacts`]).
 
 mod contacts;
 mod soft_contacts;

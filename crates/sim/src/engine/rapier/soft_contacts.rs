@@ -474,6 +474,53 @@ mod tests {
         assert_eq!(backend.soft.pairs.len(), 7);
     }
 
+    /// A contact row's direction is the point's velocity along the normal: `jc . qd` equals the
+    /// velocity of that point of the link (central differences of its position at
+    /// `q -/+ e qd`), at a moving state, for points off the link's centre of mass and normals in
+    /// every direction.
+    #[test]
+    fn a_rows_direction_is_the_points_velocity_along_the_normal() {
+        use crate::engine::Backend as _;
+        let mut backend = pusher();
+        let q: Vec<f64> = (0..11).map(|i| 0.1 * (i as f64 + 1.0).sin()).collect();
+        let qd: Vec<f64> = (0..11)
+            .map(|i| 0.7 * (2.0 * i as f64 + 0.5).cos())
+            .collect();
+        let i = backend.description.link_index("r_wrist_roll_link").unwrap();
+        let h = backend.link_bodies[i];
+        let e = 1e-2;
+        let at = |backend: &mut RapierBackend, s: f64| {
+            let moved: Vec<f64> = q.iter().zip(&qd).map(|(q, v)| q + s * e * v).collect();
+            backend.set_state(&moved, &qd);
+            *backend.world.bodies[h].position()
+        };
+        let (before, after) = (at(&mut backend, -1.0), at(&mut backend, 1.0));
+        backend.set_state(&q, &qd);
+        let mb = backend.multibody().unwrap();
+        let v = DVector::from_iterator(
+            mb.ndofs(),
+            mb.generalized_velocity().iter().map(|x| *x as f64),
+        );
+        let pose = *backend.world.bodies[h].position();
+        let com = backend.world.bodies[h].center_of_mass();
+        for (k, offset) in [[0.05, -0.1, 0.0], [0.0, 0.1, 0.02], [-0.03, 0.0, 0.0]]
+            .iter()
+            .enumerate()
+        {
+            let p = com + Vector::new(offset[0], offset[1], offset[2]);
+            let local = pose.inverse() * p;
+            let n = Vector::new(0.3 * k as Real - 0.2, 0.8, 0.5 - 0.4 * k as Real).normalize();
+            let mut jc = DVector::zeros(mb.ndofs());
+            backend.add_point_direction(&mut jc, h, p, n, 1.0);
+            let want = ((after * local - before * local).dot(n) as f64) / (2.0 * e);
+            let got = jc.dot(&v);
+            assert!(
+                (got - want).abs() < 2e-3 * want.abs().max(0.1),
+                "point {k}: {got}, by differences {want}"
+            );
+        }
+    }
+
     /// A half space is always put first: a capsule 0.3 m above a table is 0.3 m from it whichever
     /// order the pair comes in (parry3d 0.31.1 gets the second order wrong by itself).
     #[test]
