@@ -126,7 +126,8 @@ impl PusherContacts {
 /// **Episode end.** Never terminates; truncated after 100 steps (5 physics steps of 0.01 s each).
 ///
 /// **Physics.** No gravity; only the wrist's three capsules, the object and the table collide,
-/// without friction (the model's `condim 1`); the object slides on two joints with armature 0.04
+/// without friction (the model's `condim 1`), with MuJoCo's soft contacts unless
+/// [`PusherOptions::contacts`] says rigid; the object slides on two joints with armature 0.04
 /// and damping 0.5 (`assets/urdf/pusher.urdf`).
 #[derive(Debug)]
 pub struct Pusher {
@@ -756,8 +757,9 @@ pub(crate) fn bind_params(
     Ok((options, p.finish()?))
 }
 
-/// Registry entry: `pusher` (alias `Pusher-v5`); parameter `substeps` (rapier solver substeps
-/// per 0.01 s physics step, default [`PUSHER_SUBSTEPS`]).
+/// Registry entry: `pusher` (alias `Pusher-v5`); parameters `substeps` (rapier solver substeps
+/// per 0.01 s physics step, default [`PUSHER_SUBSTEPS`]) and `contacts` (`"mujoco"`, the
+/// default, or `"rigid"`: [`PusherContacts`]).
 pub(crate) fn registration() -> crate::Registration {
     crate::Registration::new("pusher", |params| {
         let (options, bound) = bind_params(params)?;
