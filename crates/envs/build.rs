@@ -4,16 +4,19 @@
 use std::path::Path;
 
 fn main() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    // Read at run time: a build script compiled for another checkout (a target directory shared
+    // between clones) would otherwise look in that one's folders.
+    let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
+    let root = Path::new(&manifest).join("../..");
     let mut out =
         String::from("/// `(path relative to the project, text)` of every compiled-in asset.\n");
     out.push_str("pub const ASSETS: &[(&str, &str)] = &[\n");
     for (dir, ext) in [("assets/envs", "toml"), ("assets/urdf", "urdf")] {
         let full = root.join(dir);
         println!("cargo:rerun-if-changed={}", full.display());
-        let Ok(entries) = std::fs::read_dir(&full) else {
-            continue;
-        };
+        // A missing folder is a broken checkout: fail the build rather than ship no envs.
+        let entries = std::fs::read_dir(&full)
+            .unwrap_or_else(|e| panic!("{}: {e} (the built-in env assets)", full.display()));
         let mut files: Vec<_> = entries
             .flatten()
             .map(|e| e.path())

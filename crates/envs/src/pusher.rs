@@ -25,8 +25,12 @@ pub const PUSHER_SUBSTEPS: usize = 4;
 pub const PUSHER_MAX_EPISODE_STEPS: usize = 100;
 /// Torques are clipped to `[-PUSHER_TORQUE_LIMIT, PUSHER_TORQUE_LIMIT]` (the model's `ctrlrange`).
 pub const PUSHER_TORQUE_LIMIT: f64 = 2.0;
-/// A contact within this distance counts as touching (m): the model's geom `margin`.
+/// The model's geom `margin` (m).
 pub const PUSHER_CONTACT_MARGIN: f64 = 0.002;
+/// A pair of shapes within this distance is in contact (m): MuJoCo sums the two geoms'
+/// margins (its `contact.includemargin`), and the recorded `contact` flags are MuJoCo's
+/// contacts within it.
+pub const PUSHER_PAIR_MARGIN: f64 = 2.0 * PUSHER_CONTACT_MARGIN;
 /// Height of the table's plane (m).
 pub const PUSHER_TABLE_Z: f64 = -0.325;
 /// Weight of `reward_near`.
@@ -100,7 +104,7 @@ impl PusherContacts {
     pub fn model(self) -> ContactModel {
         match self {
             PusherContacts::MuJoCo => ContactModel::MuJoCo(SoftContacts {
-                margin: 2.0 * PUSHER_CONTACT_MARGIN,
+                margin: PUSHER_PAIR_MARGIN,
                 ..SoftContacts::default()
             }),
             PusherContacts::Rigid => ContactModel::Rigid,
@@ -312,7 +316,7 @@ impl Pusher {
     fn arm_touches_object(&self) -> bool {
         let object = BodyRef::Link(self.links.object);
         self.sim.contacts().iter().any(|c| {
-            c.depth > -PUSHER_CONTACT_MARGIN
+            c.depth > -PUSHER_PAIR_MARGIN
                 && c.bodies.contains(&object)
                 && c.bodies
                     .iter()
@@ -544,7 +548,7 @@ impl Env for Pusher {
             .contacts()
             .iter()
             .filter(|c| {
-                c.depth > -PUSHER_CONTACT_MARGIN
+                c.depth > -PUSHER_PAIR_MARGIN
                     && c.bodies
                         .iter()
                         .any(|b| matches!(b, BodyRef::Link(i) if *i != object))
@@ -692,6 +696,11 @@ pub struct PusherFidelity {
     pub reference_return: f64,
     /// Whether the arm touched the object in the reference.
     pub pushes: bool,
+    /// Steps on which sacsim's arm touches the object ([`Pusher::touching`]) where the
+    /// reference's does (its `contact` flag).
+    pub touches_agreeing: usize,
+    /// Steps on which one of the two touches and the other does not.
+    pub touches_disagreeing: usize,
 }
 
 /// Replays `case` and compares it with what the reference recorded. The positions compare at
@@ -733,6 +742,18 @@ pub fn pusher_fidelity(
         episode_return: ours.steps.iter().map(|s| s.reward).sum(),
         reference_return: case.steps.iter().map(|s| s.reward).sum(),
         pushes: case.steps.iter().any(|s| s.contact),
+        touches_agreeing: ours
+            .steps
+            .iter()
+            .zip(&case.steps)
+            .filter(|(a, b)| a.contact && b.contact)
+            .count(),
+        touches_disagreeing: ours
+            .steps
+            .iter()
+            .zip(&case.steps)
+            .filter(|(a, b)| a.contact != b.contact)
+            .count(),
         tip_errors: errors,
     })
 }

@@ -384,8 +384,9 @@ fn a_snapshot_without_history_continues_the_same_in_any_env() {
     assert_eq!(run(&mut env), from_fresh);
 }
 
-/// While the arm touches the object its scene shows the contact points, near the object; at the
-/// start, when the arm touches nothing, none (the object's rest on the table is not drawn).
+/// While the arm touches the object its scene shows the contact points, near the object or, where
+/// the arm meets the table, on the table; at the start, when the arm touches nothing, none (the
+/// object's rest on the table is not drawn).
 #[test]
 fn the_scene_draws_the_contacts_while_the_arm_touches_the_object() {
     let (case, mut env) = first_pushing_case();
@@ -411,10 +412,39 @@ fn the_scene_draws_the_contacts_while_the_arm_touches_the_object() {
             let o = env.object();
             for p in &points {
                 let d = ((p[0] - o[0]).powi(2) + (p[1] - o[1]).powi(2)).sqrt();
-                assert!(d < 0.2, "contact {p:?} far from the object at {o:?}");
+                let on_table = (p[2] - sacsim_envs::PUSHER_TABLE_Z).abs() < 0.005;
+                assert!(
+                    d < 0.2 || on_table,
+                    "contact {p:?} far from the object at {o:?} and off the table"
+                );
             }
             assert!(!points.is_empty());
         }
     }
     assert!(touched > 0, "the scripted case never touched the object");
+}
+
+/// The Pusher's `touching` is the recording's `contact` flag: an arm shape and the object within
+/// MuJoCo's pair margin (4 mm, the sum of both geoms' 2 mm) at the start of the step's last
+/// physics step. No clear case ever touches, and on the pushing cases the flags differ on 30
+/// of the 771 touching steps (sacsim's arm is 21 mm from MuJoCo's on average there); counted
+/// within one geom's 2 mm from rapier's narrow phase, as before, they differed on 70.
+#[test]
+fn the_touching_flag_is_the_recordings_contact() {
+    let file = cases();
+    let (mut recorded, mut agreeing, mut disagreeing) = (0, 0, 0);
+    for (i, case) in file.cases.iter().enumerate() {
+        let f = pusher_fidelity(case, PusherOptions::default()).unwrap();
+        if !f.pushes {
+            assert_eq!(f.touches_disagreeing, 0, "clear case {i} touches");
+        }
+        recorded += case.steps.iter().filter(|s| s.contact).count();
+        agreeing += f.touches_agreeing;
+        disagreeing += f.touches_disagreeing;
+    }
+    assert_eq!(recorded, 771);
+    assert!(
+        agreeing * 100 >= 95 * recorded && disagreeing * 100 <= 5 * recorded,
+        "{agreeing} agreeing, {disagreeing} disagreeing of {recorded} touching steps"
+    );
 }

@@ -256,4 +256,10 @@ pub enum SimError {
         /// What is allowed.
         expected: &'static str,
     },
+    /// A robot or a setting that MuJoCo's soft contacts cannot take.
+    #[error("MuJoCo's soft contacts (ContactModel::MuJoCo): {reason}")]
+    SoftContacts {
+        /// What cannot be taken, and what to do instead.
+        reason: String,
+    },
 }

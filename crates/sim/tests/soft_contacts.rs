@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use sacsim_sim::{
-    ContactModel, EngineKind, ObjectInfo, RobotDescription, Shape, SimParameters, Simulation,
-    SoftContacts, SoftLimit, StaticInfo, Surroundings, Transform,
+    BodyRef, ContactModel, EngineKind, ObjectInfo, PositionServo, RobotDescription, Shape,
+    SimParameters, Simulation, SoftContacts, SoftLimit, StaticInfo, Surroundings, Transform,
 };
 
 /// Two rows of MuJoCo 4.1.0's Pusher-v5 (recorded case 3, env step 13, physics step 0: `efc_pos`,
@@ -108,8 +108,101 @@ fn a_ball_pressed_on_a_plane_rests_as_deep_as_mujocos_solution() {
         "the ball rests {depth} m deep, MuJoCo's solution {want} m"
     );
     assert!(sim.qd()[0].abs() < 1e-6, "still moving: {}", sim.qd()[0]);
-    // rapier's solver leaves the pair alone: its narrow phase still reports the contact.
-    assert!(!sim.contacts().is_empty());
+    // The contact reported is the one acting, as deep as the ball sits (at the start of the
+    // last step, which is this state at rest).
+    let contacts = sim.contacts();
+    assert_eq!(contacts.len(), 1, "{contacts:?}");
+    assert!(
+        (contacts[0].depth - depth).abs() < 1e-6,
+        "{contacts:?}, the ball {depth} m deep"
+    );
+}
+
+/// A 1 kg capsule (radius 5 cm, 40 cm between its caps' centres) lying along y on a vertical
+/// slide, its caps touching a frictionless plane.
+fn rod_on_a_slide() -> RobotDescription {
+    let text = r#"<robot name="rod" xmlns:sacsim="urn:sacsim"><link name="base"/>
+<link name="rod"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01"/></inertial>
+<collision><origin rpy="1.5707963267948966 0 0"/><geometry><capsule radius="0.05" length="0.4"/></geometry></collision><sacsim:friction value="0"/></link>
+<joint name="lift" type="prismatic"><parent link="base"/><child link="rod"/><origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><dynamics damping="5"/></joint>
+</robot>"#;
+    RobotDescription::from_str_with_base(text, "rod.urdf", Path::new(".")).unwrap()
+}
+
+/// A capsule lying on a plane touches it at both caps, as MuJoCo's plane-capsule collider has it
+/// (parry3d alone gives one point): two contacts, 40 cm apart, sharing the weight, so the rod
+/// rests half as deep as the ball of the same mass (`-k d(x) x = R m g / 2`).
+#[test]
+fn a_capsule_lying_on_a_plane_touches_it_at_both_caps() {
+    let mut sim = Simulation::with_surroundings(rod_on_a_slide(), soft_ground(), params()).unwrap();
+    for _ in 0..300 {
+        sim.step(&[0.0]).unwrap();
+    }
+    let contacts = sim.contacts();
+    assert_eq!(contacts.len(), 2, "{contacts:?}");
+    let mut ys: Vec<f64> = contacts.iter().map(|c| c.point[1]).collect();
+    ys.sort_by(f64::total_cmp);
+    assert!(
+        (ys[0] + 0.2).abs() < 1e-5 && (ys[1] - 0.2).abs() < 1e-5,
+        "{contacts:?}"
+    );
+    let depth = -sim.q()[0];
+    let p = SoftLimit::default();
+    let k0 = 1.0 / (p.dmax * p.dmax * p.timeconst * p.timeconst * p.dampratio * p.dampratio);
+    let mut want = 1e-4;
+    for _ in 0..200 {
+        let d = p.impedance(want);
+        want = (1.0 - d) * 9.81 / (2.0 * d * d * k0);
+    }
+    assert!(
+        (depth - want).abs() < 0.01 * want,
+        "the rod rests {depth} m deep, MuJoCo's solution {want} m"
+    );
+    for c in &contacts {
+        assert!(
+            (c.depth - depth).abs() < 1e-6,
+            "{c:?}, the rod {depth} m deep"
+        );
+    }
+}
+
+/// The contacts reported are the pairs within the margin at the start of the last step, as
+/// MuJoCo's `data.contact` lists them after `mj_step` (Pusher-v5's recorded `contact` flags are
+/// those, within its 4 mm pair margin): a ball 3 mm above the plane is in contact within a 4 mm
+/// margin and not within 2 mm, and a state set anew has no contacts until it steps.
+#[test]
+fn contacts_are_the_pairs_within_the_margin_at_the_start_of_the_step() {
+    let with_margin = |margin: f64| {
+        let surroundings = Surroundings {
+            contacts: ContactModel::MuJoCo(SoftContacts {
+                margin,
+                ..SoftContacts::default()
+            }),
+            ..soft_ground()
+        };
+        let mut sim =
+            Simulation::with_surroundings(ball_on_a_slide(), surroundings, params()).unwrap();
+        sim.set_state(&[0.003], &[0.0]).unwrap();
+        assert!(
+            sim.contacts().is_empty(),
+            "a state set anew has no contacts yet"
+        );
+        sim.step(&[0.0]).unwrap();
+        sim.contacts()
+    };
+    let near = with_margin(0.004);
+    assert_eq!(near.len(), 1, "{near:?}");
+    let c = near[0];
+    assert!((c.depth + 0.003).abs() < 1e-6, "{c:?}");
+    // The point is on the first body, the normal from it towards the second.
+    let ball = c.bodies.iter().position(|b| *b == BodyRef::Link(1));
+    let plane = c.bodies.iter().position(|b| *b == BodyRef::Static(0));
+    assert!(ball.is_some() && plane.is_some(), "{c:?}");
+    let up = if ball == Some(0) { -1.0 } else { 1.0 };
+    assert!((c.normal[2] - up).abs() < 1e-6, "{c:?}");
+    let z_on_first = if ball == Some(0) { 0.003 } else { 0.0 };
+    assert!((c.point[2] - z_on_first).abs() < 1e-6, "{c:?}");
+    assert!(with_margin(0.002).is_empty());
 }
 
 /// Soft contacts are frictionless and act on the robot's links and static scenery: friction
@@ -157,4 +250,35 @@ fn what_soft_contacts_cannot_take_is_refused_by_name() {
         e.contains("link 'ball'") && e.contains("frictionless"),
         "{e}"
     );
+    // The free acceleration comes from the chain engine's model, which refuses a joint that
+    // moves no mass: so do soft contacts, rather than push without it.
+    let text = r#"<robot name="idle" xmlns:sacsim="urn:sacsim"><link name="base"/><link name="empty"/>
+<link name="ball"><inertial><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
+<collision><geometry><sphere radius="0.05"/></geometry></collision><sacsim:friction value="0"/></link>
+<joint name="spin" type="revolute"><parent link="base"/><child link="empty"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+<joint name="lift" type="prismatic"><parent link="base"/><child link="ball"/><origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><dynamics damping="5"/></joint>
+</robot>"#;
+    let idle = RobotDescription::from_str_with_base(text, "idle.urdf", Path::new(".")).unwrap();
+    let e = refused(idle, soft_ground());
+    assert!(
+        e.contains("soft contacts") && e.contains("joint name=\"spin\""),
+        "{e}"
+    );
+    // A position servo is not in that free acceleration either.
+    let mut sim =
+        Simulation::with_surroundings(ball_on_a_slide(), soft_ground(), params()).unwrap();
+    let servo = PositionServo {
+        stiffness: 100.0,
+        damping: 10.0,
+        max_force: f64::INFINITY,
+    };
+    let e = sim
+        .set_position_servo(0, Some(servo))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("soft contacts") && e.contains("position servo"),
+        "{e}"
+    );
+    sim.set_position_servo(0, None).unwrap();
 }

@@ -121,7 +121,7 @@ impl EngineKind {
                 description,
                 surroundings,
                 params,
-            )),
+            )?),
             EngineKind::Chain => {
                 Box::new(chain::Chain::new(description, params.gravity)?.with_steps(
                     params.dt,

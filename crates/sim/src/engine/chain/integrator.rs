@@ -55,6 +55,12 @@ impl Chain {
         self.work = w;
     }
 
+    /// Solves `M x = v` in place, `M` the mass matrix (armature included) that the last
+    /// [`Self::smooth_acceleration`] factored, at its state.
+    pub(crate) fn solve_mass(&self, v: &mut [f64]) {
+        chol_solve(&self.work.chol, v, self.dof());
+    }
+
     /// Advances `substeps` RK4 steps of `dt / substeps` with controls `u` held.
     pub(super) fn integrate(&mut self, u: &[f64], dt: f64, substeps: usize) {
         let h = dt / substeps as f64;

@@ -187,11 +187,12 @@ pub fn inertia_import_errors(description: &RobotDescription) -> Vec<(String, f64
 impl RapierBackend {
     /// Builds the world of a validated description. The world takes one warm-up step
     /// (rapier's first step scales torques) and is then put back to `q = 0`, `qd = 0`.
+    /// Refuses a robot whose soft contacts cannot be set up ([`SimError::SoftContacts`]).
     pub(crate) fn new(
         description: &RobotDescription,
         surroundings: &Surroundings,
         params: &SimParameters,
-    ) -> Self {
+    ) -> Result<Self, SimError> {
         let options = UrdfLoaderOptions {
             create_colliders_from_collision_shapes: false,
             create_colliders_from_visual_shapes: false,
@@ -353,8 +354,15 @@ impl RapierBackend {
         backend.set_colliders_enabled(true);
         backend.set_state(&zeros, &zeros);
         backend.place_objects();
-        backend.set_up_soft_contacts();
-        backend
+        backend.set_up_soft_contacts()?;
+        Ok(backend)
+    }
+
+    /// This backend's world built afresh: its description, surroundings and parameters built
+    /// once already, so they build again.
+    fn fresh(&self) -> RapierBackend {
+        RapierBackend::new(&self.description, &self.surroundings, &self.params)
+            .expect("a description that built once builds again")
     }
 
     fn set_colliders_enabled(&mut self, enabled: bool) {
@@ -371,7 +379,7 @@ impl RapierBackend {
     /// FNV-1a of the world this backend's robot, surroundings and parameters build, before any
     /// task's servo or step: a history from another robot, scene or parameters has another.
     fn build_fingerprint(&self) -> u64 {
-        let fresh = RapierBackend::new(&self.description, &self.surroundings, &self.params);
+        let fresh = self.fresh();
         let bytes = bincode::serialize(&fresh.world).expect("a rapier world serialises");
         crate::history::fnv1a64_u64(&bytes)
     }
@@ -418,7 +426,7 @@ impl RapierBackend {
     }
 
     fn rebuild_world(&mut self) {
-        let mut fresh = RapierBackend::new(&self.description, &self.surroundings, &self.params);
+        let mut fresh = self.fresh();
         if let (Some(old), Some(new)) = (self.multibody, fresh.multibody) {
             let motors: Vec<GenericJoint> = {
                 let (mb, _) = self
@@ -624,6 +632,7 @@ impl Backend for RapierBackend {
         mb.forward_kinematics(&self.world.bodies, false);
         mb.update_rigid_bodies(&mut self.world.bodies, true);
         self.sync_link_colliders();
+        self.soft.forget_contacts();
     }
 
     fn step(&mut self, controls: &[f64]) {
@@ -649,7 +658,10 @@ impl Backend for RapierBackend {
     }
 
     fn contacts(&self) -> Vec<Contact> {
-        self.contact_points()
+        match self.soft.contacts() {
+            Some(soft) => soft.to_vec(),
+            None => self.contact_points(),
+        }
     }
 
     fn mechanical_energy(&self) -> f64 {
@@ -694,6 +706,9 @@ impl Backend for RapierBackend {
         dof: usize,
         servo: Option<PositionServo>,
     ) -> Result<(), SimError> {
+        if servo.is_some() {
+            self.soft.check_servo()?;
+        }
         let Some(h) = self.multibody else {
             return Ok(());
         };

@@ -9,7 +9,7 @@ use rapier3d::parry::query;
 use rapier3d::prelude::*;
 
 use super::RapierBackend;
-use crate::{BodyRef, JointKind, RobotDescription, SoftContacts};
+use crate::{BodyRef, Contact, JointKind, RobotDescription, SimError, SoftContacts};
 
 /// parry3d's contact of two shapes within `prediction`, with a half space always put first:
 /// parry3d 0.31.1's `contact_support_map_halfspace` hands its `pos12` on without inverting it, so
@@ -32,6 +32,50 @@ fn contact(
             .ok()
             .flatten()
     }
+}
+
+/// The contacts of two shapes within `prediction`: MuJoCo's two for a capsule and a plane (one
+/// per end cap within it, as its plane-capsule collider gives them, where parry3d gives the
+/// deeper only), parry3d's one ([`contact`]) for any other pair.
+fn contacts(
+    pose1: &Pose,
+    g1: &dyn rapier3d::parry::shape::Shape,
+    pose2: &Pose,
+    g2: &dyn rapier3d::parry::shape::Shape,
+    prediction: Real,
+) -> [Option<query::Contact>; 2] {
+    match (
+        g1.as_halfspace(),
+        g2.as_capsule(),
+        g1.as_capsule(),
+        g2.as_halfspace(),
+    ) {
+        (Some(h), Some(c), _, _) => plane_capsule(pose1, h, pose2, c, prediction),
+        (_, _, Some(c), Some(h)) => {
+            plane_capsule(pose2, h, pose1, c, prediction).map(|c| c.map(|c| c.flipped()))
+        }
+        _ => [contact(pose1, g1, pose2, g2, prediction), None],
+    }
+}
+
+/// MuJoCo's `mjc_PlaneCapsule`: each end cap's sphere against the plane, a contact where its
+/// distance is within `margin` (the plane first).
+fn plane_capsule(
+    plane_pose: &Pose,
+    plane: &rapier3d::parry::shape::HalfSpace,
+    capsule_pose: &Pose,
+    capsule: &rapier3d::parry::shape::Capsule,
+    margin: Real,
+) -> [Option<query::Contact>; 2] {
+    let n = plane_pose.rotation * plane.normal;
+    let origin = plane_pose.translation;
+    let r = capsule.radius;
+    [capsule.segment.a, capsule.segment.b].map(|end| {
+        let centre = *capsule_pose * end;
+        let dist = n.dot(centre - origin) - r;
+        (dist <= margin)
+            .then(|| query::Contact::new(centre - n * (r + dist), centre - n * r, n, -n, dist))
+    })
 }
 
 /// Projected Gauss-Seidel sweeps at most (a step has a handful of contacts; the Pusher's
@@ -65,6 +109,9 @@ pub(super) struct SoftContactState {
     pairs: Vec<Pair>,
     /// This step's forces: body, force and point, in the world.
     forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// Every pair within the margin at the start of the last physics step, as MuJoCo's
+    /// `data.contact` lists them after `mj_step` (those no joint can move along included).
+    contacts: Vec<Contact>,
     /// The same tree on the chain engine, for the free acceleration MuJoCo's problem starts
     /// from (rapier computes its own only inside its step).
     chain: Option<Box<crate::engine::chain::Chain>>,
@@ -74,6 +121,28 @@ impl SoftContactState {
     /// Whether contacts are soft in this world (rapier's solver then ignores every pair).
     pub(super) fn is_on(model: &crate::ContactModel) -> bool {
         matches!(model, crate::ContactModel::MuJoCo(_))
+    }
+
+    /// The contacts of the last physics step, when contacts are soft (`None` otherwise:
+    /// rapier's narrow phase has them).
+    pub(super) fn contacts(&self) -> Option<&[Contact]> {
+        self.model.map(|_| self.contacts.as_slice())
+    }
+
+    /// Forgets the last step's contacts (the state was set: they are not this state's).
+    pub(super) fn forget_contacts(&mut self) {
+        self.contacts.clear();
+    }
+
+    /// Refuses a position servo: the free acceleration MuJoCo's problem starts from is the
+    /// chain engine's, under the joints' torques, and knows no servo.
+    pub(super) fn check_servo(&self) -> Result<(), SimError> {
+        match self.model {
+            Some(_) => Err(SimError::SoftContacts {
+                reason: "a joint's position servo: the contacts' free acceleration is computed from the joints' torques (use torque control, or rigid contacts)".into(),
+            }),
+            None => Ok(()),
+        }
     }
 }
 
@@ -108,66 +177,24 @@ fn on_slides_only(description: &RobotDescription, i: usize) -> Option<bool> {
     moves.then_some(simple)
 }
 
-/// The multibody's joint-space mass matrix with armature, in f64, from the links' Jacobians of
-/// the last forward kinematics: `sum J^T diag(m, m, m, I) J + diag(armature)`.
-fn mass_matrix(mb: &Multibody, bodies: &RigidBodySet) -> DMatrix<f64> {
-    let n = mb.ndofs();
-    let mut m = DMatrix::<f64>::zeros(n, n);
-    for link in mb.links() {
-        let rb = &bodies[link.rigid_body_handle()];
-        let props = &rb.mass_properties().local_mprops;
-        let mass = props.mass() as f64;
-        let principal = props.principal_inertia();
-        let rot = rb.position().rotation * props.principal_inertia_local_frame;
-        // World inertia R diag(I) R^T.
-        let axes = [rot * Vector::X, rot * Vector::Y, rot * Vector::Z];
-        let moments = [principal.x, principal.y, principal.z];
-        let mut inertia = [[0.0f64; 3]; 3];
-        for (axis, &moment) in axes.iter().zip(&moments) {
-            let a = [axis.x as f64, axis.y as f64, axis.z as f64];
-            for r in 0..3 {
-                for c in 0..3 {
-                    inertia[r][c] += moment as f64 * a[r] * a[c];
-                }
-            }
-        }
-        let j = mb.body_jacobian(link.link_id());
-        for a in 0..n {
-            let va = [j[(0, a)] as f64, j[(1, a)] as f64, j[(2, a)] as f64];
-            let wa = [j[(3, a)] as f64, j[(4, a)] as f64, j[(5, a)] as f64];
-            let iwa: [f64; 3] =
-                std::array::from_fn(|r| (0..3).map(|c| inertia[r][c] * wa[c]).sum());
-            for b in a..n {
-                let vb = [j[(0, b)] as f64, j[(1, b)] as f64, j[(2, b)] as f64];
-                let wb = [j[(3, b)] as f64, j[(4, b)] as f64, j[(5, b)] as f64];
-                let e = mass * (va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2])
-                    + iwa[0] * wb[0]
-                    + iwa[1] * wb[1]
-                    + iwa[2] * wb[2];
-                m[(a, b)] += e;
-                if a != b {
-                    m[(b, a)] += e;
-                }
-            }
-        }
-    }
-    for (k, &a) in mb.armature().iter().enumerate().take(n) {
-        m[(k, k)] += a as f64;
-    }
-    m
-}
-
 impl RapierBackend {
     /// Sets up soft contacts on a world built and placed at `q = 0`: every pair of colliders
     /// that MuJoCo's filter lets touch (and not on one link, nor on two links joined by a joint),
     /// in the collider set's order, with their bodies' inverse weights at `q = 0`: MuJoCo's
     /// `body_invweight0`, the mean over the three directions of `J M^-1 J^T` at the centre of
-    /// mass, or the inverse mass of a link on slides only.
-    pub(super) fn set_up_soft_contacts(&mut self) {
+    /// mass, or the inverse mass of a link on slides only. Refuses a robot the chain engine
+    /// cannot build, since the free acceleration comes from it.
+    pub(super) fn set_up_soft_contacts(&mut self) -> Result<(), SimError> {
         let crate::ContactModel::MuJoCo(model) = self.surroundings.contacts else {
-            return;
+            return Ok(());
         };
-        let weights = self.inverse_weights();
+        let mut chain = crate::engine::chain::Chain::new(&self.description, self.params.gravity)
+            .map_err(|e| SimError::SoftContacts {
+                reason: format!(
+                    "their free acceleration comes from the chain engine's model of the robot, which refuses it: {e}"
+                ),
+            })?;
+        let weights = self.inverse_weights(&mut chain);
         let weight = |h: ColliderHandle| match self.owners.get(&h) {
             Some(BodyRef::Link(i)) => weights[*i],
             _ => 0.0,
@@ -201,28 +228,26 @@ impl RapierBackend {
                 }
             }
         }
-        let chain = crate::engine::chain::Chain::new(&self.description, self.params.gravity)
-            .ok()
-            .map(Box::new);
         self.soft = SoftContactState {
             model: Some(model),
             pairs,
             forces: Vec::new(),
-            chain,
+            contacts: Vec::new(),
+            chain: Some(Box::new(chain)),
         };
+        Ok(())
     }
 
     /// Each link's inverse weight at the current configuration (MuJoCo's `body_invweight0` when
-    /// called at `q = 0`).
-    fn inverse_weights(&self) -> Vec<f64> {
+    /// called at `q = 0`), with `chain`'s mass matrix at that configuration.
+    fn inverse_weights(&self, chain: &mut crate::engine::chain::Chain) -> Vec<f64> {
         let mut out = vec![0.0; self.description.links.len()];
         let Some(mb) = self.multibody() else {
             return out;
         };
-        let m = mass_matrix(mb, &self.world.bodies);
-        let Some(chol) = m.cholesky() else {
-            return out;
-        };
+        let (q, qd) = (self.q(), vec![0.0; self.slots.len()]);
+        let mut free = vec![0.0; q.len()];
+        chain.smooth_acceleration(&q, &qd, &qd, &mut free);
         for (i, &h) in self.link_bodies.iter().enumerate() {
             let link = &self.description.links[i];
             out[i] = match on_slides_only(&self.description, i) {
@@ -235,11 +260,14 @@ impl RapierBackend {
                     let j = mb.body_jacobian(id.id);
                     let mut trace = 0.0;
                     for r in 0..3 {
-                        let row = DVector::from_iterator(
-                            mb.ndofs(),
-                            (0..mb.ndofs()).map(|c| j[(r, c)] as f64),
-                        );
-                        trace += row.dot(&chol.solve(&row));
+                        let row: Vec<f64> = self
+                            .slots
+                            .iter()
+                            .map(|s| j[(r, s.assembly)] as f64)
+                            .collect();
+                        let mut solved = row.clone();
+                        chain.solve_mass(&mut solved);
+                        trace += dot(&row, &solved);
                     }
                     trace / 3.0
                 }
@@ -288,6 +316,8 @@ impl RapierBackend {
     /// [`Self::apply_efforts`]).
     pub(super) fn compute_soft_contacts(&mut self, controls: &[f64]) {
         self.soft.forces.clear();
+        let mut seen = std::mem::take(&mut self.soft.contacts);
+        seen.clear();
         let Some(model) = self.soft.model else {
             return;
         };
@@ -303,60 +333,75 @@ impl RapierBackend {
                 &self.world.colliders[pair.c2],
             );
             let (pose1, pose2) = (self.collider_pose(pair.c1), self.collider_pose(pair.c2));
-            let Some(c) = contact(
+            for c in contacts(
                 &pose1,
                 co1.shape(),
                 &pose2,
                 co2.shape(),
                 model.margin as Real,
-            ) else {
-                continue;
-            };
-            let point = (c.point1 + c.point2) * 0.5;
-            let normal = c.normal1;
-            let mut jc = DVector::<f64>::zeros(n);
-            let bodies = [co1.parent(), co2.parent()];
-            for (b, sign) in bodies.iter().zip([-1.0, 1.0]) {
-                if let Some(b) = b {
-                    self.add_point_direction(&mut jc, *b, point, normal, sign);
+            )
+            .into_iter()
+            .flatten()
+            {
+                seen.push(Contact {
+                    bodies: [self.owners[&pair.c1], self.owners[&pair.c2]],
+                    point: [c.point1.x, c.point1.y, c.point1.z].map(|v| v as f64),
+                    normal: [c.normal1.x, c.normal1.y, c.normal1.z].map(|v| v as f64),
+                    depth: -c.dist as f64,
+                });
+                let point = (c.point1 + c.point2) * 0.5;
+                let normal = c.normal1;
+                let mut jc = DVector::<f64>::zeros(n);
+                let bodies = [co1.parent(), co2.parent()];
+                for (b, sign) in bodies.iter().zip([-1.0, 1.0]) {
+                    if let Some(b) = b {
+                        self.add_point_direction(&mut jc, *b, point, normal, sign);
+                    }
                 }
+                // A contact no joint can move along (the Pusher's object on its table) pushes nothing.
+                if jc.amax() < 1e-9 {
+                    continue;
+                }
+                let (aref, r) =
+                    model.reference(c.dist as f64, jc.dot(&qd), pair.invweight, self.params.dt);
+                rows.push(Row {
+                    jc,
+                    aref,
+                    r,
+                    normal,
+                    point,
+                    bodies,
+                });
             }
-            // A contact no joint can move along (the Pusher's object on its table) pushes nothing.
-            if jc.amax() < 1e-9 {
-                continue;
-            }
-            let (aref, r) =
-                model.reference(c.dist as f64, jc.dot(&qd), pair.invweight, self.params.dt);
-            rows.push(Row {
-                jc,
-                aref,
-                r,
-                normal,
-                point,
-                bodies,
-            });
         }
+        self.soft.contacts = seen;
         if rows.is_empty() {
             return;
         }
-        let Some(chol) = mass_matrix(mb, &self.world.bodies).cholesky() else {
-            return;
-        };
-        // The free acceleration, from the chain engine at rapier's state, in rapier's order.
-        let mut free = DVector::<f64>::zeros(n);
+        // The free acceleration and the mass matrix, from the chain engine at rapier's state, in
+        // the joints' order.
         let q = self.q();
         let qd_slots: Vec<f64> = self.slots.iter().map(|s| qd[s.assembly]).collect();
-        if let Some(chain) = self.soft.chain.as_mut() {
-            let mut qdd = vec![0.0; q.len()];
-            chain.smooth_acceleration(&q, &qd_slots, controls, &mut qdd);
-            for (s, a) in self.slots.iter().zip(&qdd) {
-                free[s.assembly] = *a;
-            }
-        }
-        let a0: Vec<f64> = rows.iter().map(|r| r.jc.dot(&free)).collect();
-        let solved: Vec<DVector<f64>> = rows.iter().map(|r| chol.solve(&r.jc)).collect();
+        let Some(chain) = self.soft.chain.as_mut() else {
+            return;
+        };
+        let mut free = vec![0.0; q.len()];
+        chain.smooth_acceleration(&q, &qd_slots, controls, &mut free);
+        let jq: Vec<Vec<f64>> = rows
+            .iter()
+            .map(|r| self.slots.iter().map(|s| r.jc[s.assembly]).collect())
+            .collect();
+        let a0: Vec<f64> = jq.iter().map(|j| dot(j, &free)).collect();
+        let solved: Vec<Vec<f64>> = jq
+            .iter()
+            .map(|j| {
+                let mut x = j.clone();
+                chain.solve_mass(&mut x);
+                x
+            })
+            .collect();
         let k = rows.len();
-        let a = DMatrix::<f64>::from_fn(k, k, |i, j| rows[i].jc.dot(&solved[j]));
+        let a = DMatrix::<f64>::from_fn(k, k, |i, j| dot(&jq[i], &solved[j]));
         let force = solve_rows(&a, &a0, &rows);
         for (row, &f) in rows.iter().zip(&force) {
             if f <= 0.0 {
@@ -379,6 +424,10 @@ impl RapierBackend {
             self.world.bodies[h].add_force_at_point(f, p, false);
         }
     }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// The contacts' normal forces: MuJoCo's `min 0.5 f (A + R) f + f (a0 - aref)` over `f >= 0`,
@@ -435,7 +484,7 @@ mod tests {
             gravity: [0.0; 3],
             ..SimParameters::default()
         };
-        RapierBackend::new(&description, &surroundings, &params)
+        RapierBackend::new(&description, &surroundings, &params).unwrap()
     }
 
     /// Every body's inverse weight at `q = 0` is MuJoCo 4.1.0's `body_invweight0` for Pusher-v5
@@ -444,7 +493,8 @@ mod tests {
     #[test]
     fn the_pushers_inverse_weights_are_mujocos() {
         let backend = pusher();
-        let weights = backend.inverse_weights();
+        let mut chain = crate::engine::chain::Chain::new(&backend.description, [0.0; 3]).unwrap();
+        let weights = backend.inverse_weights(&mut chain);
         let mujoco = [
             ("r_shoulder_pan_link", 3.14297089e-06),
             ("r_shoulder_lift_link", 0.00351314),
