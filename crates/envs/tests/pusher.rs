@@ -188,12 +188,13 @@ fn the_recorded_cases_replay_against_mujoco() {
             ratios.push(ratio);
         }
     }
-    // MuJoCo's soft contacts push the object as MuJoCo does: 8 of the 12 pushes end within 30%
-    // of the distance MuJoCo moved it (the rest follow the arm's own gap, README "Pusher").
-    // On rapier's rigid contacts every push overshoots (8.6 times the distance at worst).
+    // MuJoCo's soft contacts push the object as MuJoCo does: 10 of the 12 pushes end within
+    // 30% of the distance MuJoCo moved it (the rest follow the arm's own gap, README "Pusher";
+    // 9 with one contact for a capsule on the table, where MuJoCo has one per end cap). On
+    // rapier's rigid contacts every push overshoots (8.6 times the distance at worst).
     assert_eq!(ratios.len(), 12);
     let close = ratios.iter().filter(|r| **r <= 0.3).count();
-    assert!(close >= 8, "{close} of 12 pushes within 30%: {ratios:?}");
+    assert!(close >= 10, "{close} of 12 pushes within 30%: {ratios:?}");
 }
 
 /// The chain engine on MuJoCo's Euler, one step per 0.01 s as the recording's, gives back the

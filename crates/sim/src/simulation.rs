@@ -355,7 +355,10 @@ impl Simulation {
         Ok(())
     }
 
-    /// The contact points of the last step (empty when nothing touches).
+    /// The contact points of the last step (empty when nothing touches): rapier's contact
+    /// manifolds after it, or, with MuJoCo's soft contacts ([`crate::ContactModel::MuJoCo`]),
+    /// every pair within the margin at its start, as MuJoCo's `data.contact` after `mj_step`
+    /// (none after a state is set, until the next step).
     pub fn contacts(&self) -> Vec<Contact> {
         self.backend.contacts()
     }

@@ -387,7 +387,8 @@ pub struct Contact {
     /// The contact normal, from the first body towards the second, in the world.
     pub normal: [f64; 3],
     /// Penetration depth (m): positive when the shapes overlap, negative for a gap smaller than
-    /// the engine's contact prediction distance (a contact about to happen). A caller with a
-    /// contact margin (MuJoCo's `margin`) counts the points deeper than minus the margin.
+    /// the engine's contact prediction distance (a contact about to happen) or, with soft
+    /// contacts, than their margin. A caller with a contact margin (MuJoCo's `margin`) counts
+    /// the points deeper than minus the margin.
     pub depth: f64,
 }

@@ -84,6 +84,20 @@ fn params() -> SimParameters {
     }
 }
 
+/// The depth at which a 1 kg body on a slide, pressed on a plane by gravity through `rows`
+/// contacts sharing its weight, rests in MuJoCo's regularized solution: `-k d(x) x = R m g /
+/// rows`, `R = (1 - d) / d / m`, with MuJoCo's default `solref` and `solimp`.
+fn rest_depth(rows: usize) -> f64 {
+    let p = SoftLimit::default();
+    let k0 = 1.0 / (p.dmax * p.dmax * p.timeconst * p.timeconst * p.dampratio * p.dampratio);
+    let mut want = 1e-4;
+    for _ in 0..200 {
+        let d = p.impedance(want);
+        want = (1.0 - d) * 9.81 / (rows as f64 * d * d * k0);
+    }
+    want
+}
+
 /// At rest, MuJoCo's contact force balances the weight (`A f = -a0`) and solves the regularized
 /// problem (`f = (aref - a0) / (A + R)`), so `-k d(x) x = R m g`: with `R = (1 - d) / d / m`
 /// the ball sinks `x = (1 - d) g / (d^2 k0)`, with the impedance `d(x)` of that depth. Left
@@ -96,13 +110,7 @@ fn a_ball_pressed_on_a_plane_rests_as_deep_as_mujocos_solution() {
         sim.step(&[0.0]).unwrap();
     }
     let depth = -sim.q()[0];
-    let p = SoftLimit::default();
-    let k0 = 1.0 / (p.dmax * p.dmax * p.timeconst * p.timeconst * p.dampratio * p.dampratio);
-    let mut want = 1e-4;
-    for _ in 0..200 {
-        let d = p.impedance(want);
-        want = (1.0 - d) * 9.81 / (d * d * k0);
-    }
+    let want = rest_depth(1);
     assert!(
         (depth - want).abs() < 0.01 * want,
         "the ball rests {depth} m deep, MuJoCo's solution {want} m"
@@ -147,13 +155,7 @@ fn a_capsule_lying_on_a_plane_touches_it_at_both_caps() {
         "{contacts:?}"
     );
     let depth = -sim.q()[0];
-    let p = SoftLimit::default();
-    let k0 = 1.0 / (p.dmax * p.dmax * p.timeconst * p.timeconst * p.dampratio * p.dampratio);
-    let mut want = 1e-4;
-    for _ in 0..200 {
-        let d = p.impedance(want);
-        want = (1.0 - d) * 9.81 / (2.0 * d * d * k0);
-    }
+    let want = rest_depth(2);
     assert!(
         (depth - want).abs() < 0.01 * want,
         "the rod rests {depth} m deep, MuJoCo's solution {want} m"
