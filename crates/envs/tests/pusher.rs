@@ -354,6 +354,8 @@ fn soft_contacts_continue_from_the_state_alone() {
     let first = run(&mut env);
     let mut other = Pusher::new(PusherOptions::default()).unwrap();
     other.restore(&snap).unwrap();
+    // The contacts of the restored state: the arm is on the object.
+    assert!(other.touching(), "restored mid-push, not touching");
     assert_eq!(run(&mut other), first, "restored with the history");
     let mut alone = snap.clone();
     alone.engine = None;

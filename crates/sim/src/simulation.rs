@@ -358,7 +358,7 @@ impl Simulation {
     /// The contact points of the last step (empty when nothing touches): rapier's contact
     /// manifolds after it, or, with MuJoCo's soft contacts ([`crate::ContactModel::MuJoCo`]),
     /// every pair within the margin at its start, as MuJoCo's `data.contact` after `mj_step`
-    /// (none after a state is set, until the next step).
+    /// (after a state is set, that state's, as `mj_forward` would list them).
     pub fn contacts(&self) -> Vec<Contact> {
         self.backend.contacts()
     }

@@ -170,10 +170,10 @@ fn a_capsule_lying_on_a_plane_touches_it_at_both_caps() {
 
 /// The contacts reported are the pairs within the margin at the start of the last step, as
 /// MuJoCo's `data.contact` lists them after `mj_step` (Pusher-v5's recorded `contact` flags are
-/// those, within its 4 mm pair margin): a ball 3 mm above the plane is in contact within a 4 mm
-/// margin and not within 2 mm, and a state set anew has no contacts until it steps.
+/// those, within its 4 mm pair margin), or after a state is set, that state's: a ball 3 mm above
+/// the plane is in contact within a 4 mm margin and not within 2 mm, and one set 10 cm up not.
 #[test]
-fn contacts_are_the_pairs_within_the_margin_at_the_start_of_the_step() {
+fn contacts_are_the_pairs_within_the_margin_at_the_start_of_the_step_or_the_state_set() {
     let with_margin = |margin: f64| {
         let surroundings = Surroundings {
             contacts: ContactModel::MuJoCo(SoftContacts {
@@ -185,12 +185,13 @@ fn contacts_are_the_pairs_within_the_margin_at_the_start_of_the_step() {
         let mut sim =
             Simulation::with_surroundings(ball_on_a_slide(), surroundings, params()).unwrap();
         sim.set_state(&[0.003], &[0.0]).unwrap();
-        assert!(
-            sim.contacts().is_empty(),
-            "a state set anew has no contacts yet"
-        );
+        let set = sim.contacts();
         sim.step(&[0.0]).unwrap();
-        sim.contacts()
+        // The state set is the step's start, so both report the same.
+        assert_eq!(set, sim.contacts());
+        sim.set_state(&[0.1], &[0.0]).unwrap();
+        assert!(sim.contacts().is_empty(), "10 cm up: {:?}", sim.contacts());
+        set
     };
     let near = with_margin(0.004);
     assert_eq!(near.len(), 1, "{near:?}");

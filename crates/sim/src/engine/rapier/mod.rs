@@ -632,7 +632,7 @@ impl Backend for RapierBackend {
         mb.forward_kinematics(&self.world.bodies, false);
         mb.update_rigid_bodies(&mut self.world.bodies, true);
         self.sync_link_colliders();
-        self.soft.forget_contacts();
+        self.refresh_soft_contacts();
     }
 
     fn step(&mut self, controls: &[f64]) {

@@ -129,11 +129,6 @@ impl SoftContactState {
         self.model.map(|_| self.contacts.as_slice())
     }
 
-    /// Forgets the last step's contacts (the state was set: they are not this state's).
-    pub(super) fn forget_contacts(&mut self) {
-        self.contacts.clear();
-    }
-
     /// Refuses a position servo: the free acceleration MuJoCo's problem starts from is the
     /// chain engine's, under the joints' torques, and knows no servo.
     pub(super) fn check_servo(&self) -> Result<(), SimError> {
@@ -312,69 +307,94 @@ impl RapierBackend {
         }
     }
 
+    /// Every contact within the margin at the current state, with the index of its pair.
+    fn contacts_now(&self, margin: Real) -> Vec<(usize, query::Contact)> {
+        let mut found = Vec::new();
+        for (k, pair) in self.soft.pairs.iter().enumerate() {
+            let (co1, co2) = (
+                &self.world.colliders[pair.c1],
+                &self.world.colliders[pair.c2],
+            );
+            let (pose1, pose2) = (self.collider_pose(pair.c1), self.collider_pose(pair.c2));
+            found.extend(
+                contacts(&pose1, co1.shape(), &pose2, co2.shape(), margin)
+                    .into_iter()
+                    .flatten()
+                    .map(|c| (k, c)),
+            );
+        }
+        found
+    }
+
+    /// `found` as [`crate::Simulation::contacts`] reports contacts.
+    fn reported(&self, found: &[(usize, query::Contact)]) -> Vec<Contact> {
+        found
+            .iter()
+            .map(|(k, c)| {
+                let pair = &self.soft.pairs[*k];
+                Contact {
+                    bodies: [self.owners[&pair.c1], self.owners[&pair.c2]],
+                    point: [c.point1.x, c.point1.y, c.point1.z].map(|v| v as f64),
+                    normal: [c.normal1.x, c.normal1.y, c.normal1.z].map(|v| v as f64),
+                    depth: -c.dist as f64,
+                }
+            })
+            .collect()
+    }
+
+    /// Reports the contacts of the state just set (as MuJoCo's `mj_forward` would list them),
+    /// in place of the last step's.
+    pub(super) fn refresh_soft_contacts(&mut self) {
+        if let Some(model) = self.soft.model {
+            let found = self.contacts_now(model.margin as Real);
+            self.soft.contacts = self.reported(&found);
+        }
+    }
+
     /// This step's soft contact forces, from the state at its start (held over the step by
     /// [`Self::apply_efforts`]).
     pub(super) fn compute_soft_contacts(&mut self, controls: &[f64]) {
         self.soft.forces.clear();
-        let mut seen = std::mem::take(&mut self.soft.contacts);
-        seen.clear();
         let Some(model) = self.soft.model else {
             return;
         };
+        let found = self.contacts_now(model.margin as Real);
+        self.soft.contacts = self.reported(&found);
         let Some(mb) = self.multibody() else {
             return;
         };
         let n = mb.ndofs();
         let qd = DVector::from_iterator(n, mb.generalized_velocity().iter().map(|v| *v as f64));
         let mut rows = Vec::new();
-        for pair in &self.soft.pairs {
-            let (co1, co2) = (
-                &self.world.colliders[pair.c1],
-                &self.world.colliders[pair.c2],
-            );
-            let (pose1, pose2) = (self.collider_pose(pair.c1), self.collider_pose(pair.c2));
-            for c in contacts(
-                &pose1,
-                co1.shape(),
-                &pose2,
-                co2.shape(),
-                model.margin as Real,
-            )
-            .into_iter()
-            .flatten()
-            {
-                seen.push(Contact {
-                    bodies: [self.owners[&pair.c1], self.owners[&pair.c2]],
-                    point: [c.point1.x, c.point1.y, c.point1.z].map(|v| v as f64),
-                    normal: [c.normal1.x, c.normal1.y, c.normal1.z].map(|v| v as f64),
-                    depth: -c.dist as f64,
-                });
-                let point = (c.point1 + c.point2) * 0.5;
-                let normal = c.normal1;
-                let mut jc = DVector::<f64>::zeros(n);
-                let bodies = [co1.parent(), co2.parent()];
-                for (b, sign) in bodies.iter().zip([-1.0, 1.0]) {
-                    if let Some(b) = b {
-                        self.add_point_direction(&mut jc, *b, point, normal, sign);
-                    }
+        for (k, c) in &found {
+            let pair = &self.soft.pairs[*k];
+            let bodies = [
+                self.world.colliders[pair.c1].parent(),
+                self.world.colliders[pair.c2].parent(),
+            ];
+            let point = (c.point1 + c.point2) * 0.5;
+            let normal = c.normal1;
+            let mut jc = DVector::<f64>::zeros(n);
+            for (b, sign) in bodies.iter().zip([-1.0, 1.0]) {
+                if let Some(b) = b {
+                    self.add_point_direction(&mut jc, *b, point, normal, sign);
                 }
-                // A contact no joint can move along (the Pusher's object on its table) pushes nothing.
-                if jc.amax() < 1e-9 {
-                    continue;
-                }
-                let (aref, r) =
-                    model.reference(c.dist as f64, jc.dot(&qd), pair.invweight, self.params.dt);
-                rows.push(Row {
-                    jc,
-                    aref,
-                    r,
-                    normal,
-                    point,
-                    bodies,
-                });
             }
+            // A contact no joint can move along (the Pusher's object on its table) pushes nothing.
+            if jc.amax() < 1e-9 {
+                continue;
+            }
+            let (aref, r) =
+                model.reference(c.dist as f64, jc.dot(&qd), pair.invweight, self.params.dt);
+            rows.push(Row {
+                jc,
+                aref,
+                r,
+                normal,
+                point,
+                bodies,
+            });
         }
-        self.soft.contacts = seen;
         if rows.is_empty() {
             return;
         }
