@@ -658,10 +658,8 @@ impl Backend for RapierBackend {
     }
 
     fn contacts(&self) -> Vec<Contact> {
-        match self.soft.contacts() {
-            Some(soft) => soft.to_vec(),
-            None => self.contact_points(),
-        }
+        self.soft_contacts()
+            .unwrap_or_else(|| self.contact_points())
     }
 
     fn mechanical_energy(&self) -> f64 {

@@ -109,9 +109,10 @@ pub(super) struct SoftContactState {
     pairs: Vec<Pair>,
     /// This step's forces: body, force and point, in the world.
     forces: Vec<(RigidBodyHandle, Vector, Vector)>,
-    /// Every pair within the margin at the start of the last physics step, as MuJoCo's
-    /// `data.contact` lists them after `mj_step` (those no joint can move along included).
-    contacts: Vec<Contact>,
+    /// Every contact within the margin at the start of the last physics step, as MuJoCo's
+    /// `data.contact` lists them after `mj_step` (those no joint can move along included), or
+    /// of the state last set; with the index of its pair. Reused from step to step.
+    found: Vec<(usize, query::Contact)>,
     /// The same tree on the chain engine, for the free acceleration MuJoCo's problem starts
     /// from (rapier computes its own only inside its step).
     chain: Option<Box<crate::engine::chain::Chain>>,
@@ -121,12 +122,6 @@ impl SoftContactState {
     /// Whether contacts are soft in this world (rapier's solver then ignores every pair).
     pub(super) fn is_on(model: &crate::ContactModel) -> bool {
         matches!(model, crate::ContactModel::MuJoCo(_))
-    }
-
-    /// The contacts of the last physics step, when contacts are soft (`None` otherwise:
-    /// rapier's narrow phase has them).
-    pub(super) fn contacts(&self) -> Option<&[Contact]> {
-        self.model.map(|_| self.contacts.as_slice())
     }
 
     /// Refuses a position servo: the free acceleration MuJoCo's problem starts from is the
@@ -227,7 +222,7 @@ impl RapierBackend {
             model: Some(model),
             pairs,
             forces: Vec::new(),
-            contacts: Vec::new(),
+            found: Vec::new(),
             chain: Some(Box::new(chain)),
         };
         Ok(())
@@ -307,9 +302,10 @@ impl RapierBackend {
         }
     }
 
-    /// Every contact within the margin at the current state, with the index of its pair.
-    fn contacts_now(&self, margin: Real) -> Vec<(usize, query::Contact)> {
-        let mut found = Vec::new();
+    /// Every contact within the margin at the current state, with the index of its pair, into
+    /// `found` (cleared first).
+    fn contacts_now(&self, margin: Real, found: &mut Vec<(usize, query::Contact)>) {
+        found.clear();
         for (k, pair) in self.soft.pairs.iter().enumerate() {
             let (co1, co2) = (
                 &self.world.colliders[pair.c1],
@@ -323,31 +319,36 @@ impl RapierBackend {
                     .map(|c| (k, c)),
             );
         }
-        found
     }
 
-    /// `found` as [`crate::Simulation::contacts`] reports contacts.
-    fn reported(&self, found: &[(usize, query::Contact)]) -> Vec<Contact> {
-        found
-            .iter()
-            .map(|(k, c)| {
-                let pair = &self.soft.pairs[*k];
-                Contact {
-                    bodies: [self.owners[&pair.c1], self.owners[&pair.c2]],
-                    point: [c.point1.x, c.point1.y, c.point1.z].map(|v| v as f64),
-                    normal: [c.normal1.x, c.normal1.y, c.normal1.z].map(|v| v as f64),
-                    depth: -c.dist as f64,
-                }
-            })
-            .collect()
+    /// The soft contacts as [`crate::Simulation::contacts`] reports them (`None` when contacts
+    /// are rigid: rapier's narrow phase has them).
+    pub(super) fn soft_contacts(&self) -> Option<Vec<Contact>> {
+        self.soft.model?;
+        Some(
+            self.soft
+                .found
+                .iter()
+                .map(|(k, c)| {
+                    let pair = &self.soft.pairs[*k];
+                    Contact {
+                        bodies: [self.owners[&pair.c1], self.owners[&pair.c2]],
+                        point: [c.point1.x, c.point1.y, c.point1.z].map(|v| v as f64),
+                        normal: [c.normal1.x, c.normal1.y, c.normal1.z].map(|v| v as f64),
+                        depth: -c.dist as f64,
+                    }
+                })
+                .collect(),
+        )
     }
 
-    /// Reports the contacts of the state just set (as MuJoCo's `mj_forward` would list them),
-    /// in place of the last step's.
+    /// Finds the contacts of the state just set (as MuJoCo's `mj_forward` would list them), in
+    /// place of the last step's.
     pub(super) fn refresh_soft_contacts(&mut self) {
         if let Some(model) = self.soft.model {
-            let found = self.contacts_now(model.margin as Real);
-            self.soft.contacts = self.reported(&found);
+            let mut found = std::mem::take(&mut self.soft.found);
+            self.contacts_now(model.margin as Real, &mut found);
+            self.soft.found = found;
         }
     }
 
@@ -358,15 +359,16 @@ impl RapierBackend {
         let Some(model) = self.soft.model else {
             return;
         };
-        let found = self.contacts_now(model.margin as Real);
-        self.soft.contacts = self.reported(&found);
+        let mut found = std::mem::take(&mut self.soft.found);
+        self.contacts_now(model.margin as Real, &mut found);
+        self.soft.found = found;
         let Some(mb) = self.multibody() else {
             return;
         };
         let n = mb.ndofs();
         let qd = DVector::from_iterator(n, mb.generalized_velocity().iter().map(|v| *v as f64));
         let mut rows = Vec::new();
-        for (k, c) in &found {
+        for (k, c) in &self.soft.found {
             let pair = &self.soft.pairs[*k];
             let bodies = [
                 self.world.colliders[pair.c1].parent(),
