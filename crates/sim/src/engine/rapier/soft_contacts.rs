@@ -105,7 +105,10 @@ struct Row {
 /// when the world is built) and the forces of the step under way.
 #[derive(Debug, Clone, Default)]
 pub(super) struct SoftContactState {
-    model: Option<SoftContacts>,
+    /// The model's parameters, and the same tree on the chain engine, for the free acceleration
+    /// and the mass matrix MuJoCo's problem starts from (rapier computes its own only inside its
+    /// step); `None` when contacts are rigid.
+    model: Option<(SoftContacts, Box<crate::engine::chain::Chain>)>,
     pairs: Vec<Pair>,
     /// This step's forces: body, force and point, in the world.
     forces: Vec<(RigidBodyHandle, Vector, Vector)>,
@@ -113,9 +116,6 @@ pub(super) struct SoftContactState {
     /// `data.contact` lists them after `mj_step` (those no joint can move along included), or
     /// of the state last set; with the index of its pair. Reused from step to step.
     found: Vec<(usize, query::Contact)>,
-    /// The same tree on the chain engine, for the free acceleration MuJoCo's problem starts
-    /// from (rapier computes its own only inside its step).
-    chain: Option<Box<crate::engine::chain::Chain>>,
 }
 
 impl SoftContactState {
@@ -219,11 +219,10 @@ impl RapierBackend {
             }
         }
         self.soft = SoftContactState {
-            model: Some(model),
+            model: Some((model, Box::new(chain))),
             pairs,
             forces: Vec::new(),
             found: Vec::new(),
-            chain: Some(Box::new(chain)),
         };
         Ok(())
     }
@@ -324,7 +323,7 @@ impl RapierBackend {
     /// The soft contacts as [`crate::Simulation::contacts`] reports them (`None` when contacts
     /// are rigid: rapier's narrow phase has them).
     pub(super) fn soft_contacts(&self) -> Option<Vec<Contact>> {
-        self.soft.model?;
+        self.soft.model.as_ref()?;
         Some(
             self.soft
                 .found
@@ -345,7 +344,7 @@ impl RapierBackend {
     /// Finds the contacts of the state just set (as MuJoCo's `mj_forward` would list them), in
     /// place of the last step's.
     pub(super) fn refresh_soft_contacts(&mut self) {
-        if let Some(model) = self.soft.model {
+        if let Some(&(model, _)) = self.soft.model.as_ref() {
             let mut found = std::mem::take(&mut self.soft.found);
             self.contacts_now(model.margin as Real, &mut found);
             self.soft.found = found;
@@ -356,7 +355,7 @@ impl RapierBackend {
     /// [`Self::apply_efforts`]).
     pub(super) fn compute_soft_contacts(&mut self, controls: &[f64]) {
         self.soft.forces.clear();
-        let Some(model) = self.soft.model else {
+        let Some(&(model, _)) = self.soft.model.as_ref() else {
             return;
         };
         let mut found = std::mem::take(&mut self.soft.found);
@@ -404,7 +403,7 @@ impl RapierBackend {
         // the joints' order.
         let q = self.q();
         let qd_slots: Vec<f64> = self.slots.iter().map(|s| qd[s.assembly]).collect();
-        let Some(chain) = self.soft.chain.as_mut() else {
+        let Some((_, chain)) = self.soft.model.as_mut() else {
             return;
         };
         let mut free = vec![0.0; q.len()];
