@@ -19,8 +19,8 @@ pub const PUSHER_URDF: &str = include_str!("../../../assets/urdf/pusher.urdf");
 pub const PUSHER_DT: f64 = 0.01;
 /// Physics steps per environment step (the reference's `frame_skip`).
 pub const PUSHER_FRAME_SKIP: usize = 5;
-/// Default rapier solver substeps per 0.01 s physics step.
-pub const PUSHER_SUBSTEPS: usize = 4;
+/// Default substeps per 0.01 s physics step: one step of MuJoCo's Euler, as the reference takes.
+pub const PUSHER_SUBSTEPS: usize = 1;
 /// Episode length: truncated after this many steps.
 pub const PUSHER_MAX_EPISODE_STEPS: usize = 100;
 /// Torques are clipped to `[-PUSHER_TORQUE_LIMIT, PUSHER_TORQUE_LIMIT]` (the model's `ctrlrange`).
@@ -53,9 +53,11 @@ pub const PUSHER_NV: usize = 11;
 /// Options of the [`Pusher`] environment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PusherOptions {
-    /// Substeps per 0.01 s physics step: rapier's solver substeps, or the chain engine's Euler
-    /// steps.
+    /// Substeps per 0.01 s physics step: steps of MuJoCo's Euler of `0.01 / substeps` s each
+    /// (on rapier or the chain engine), or rapier's solver substeps on its own integrator.
     pub substeps: usize,
+    /// How rapier integrates: MuJoCo's Euler (the default) or rapier's own.
+    pub integrator: PusherIntegrator,
     /// The engine: rapier (the env's, with contacts), or the chain engine as a reference for
     /// the contact-free recorded cases: MuJoCo's equations and its `Euler` integrator, which
     /// Pusher-v5's model uses, and nothing touches (no table, the arm passes through the
@@ -70,8 +72,35 @@ impl Default for PusherOptions {
     fn default() -> Self {
         PusherOptions {
             substeps: PUSHER_SUBSTEPS,
+            integrator: PusherIntegrator::default(),
             engine: EngineKind::Rapier,
             contacts: PusherContacts::default(),
+        }
+    }
+}
+
+/// How rapier integrates the Pusher (parameter `integrator`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum PusherIntegrator {
+    /// MuJoCo's Euler, as Pusher-v5's model has it ([`Integrator::Euler`] on rapier): the
+    /// joints' limits MuJoCo's soft rows, solved with the contacts, and rapier's implicit
+    /// Coriolis term undone, so the multibody takes MuJoCo's `(M + h D)^-1` step.
+    #[default]
+    Euler,
+    /// rapier's own: its semi-implicit substeps with the Coriolis term implicit, and its hard
+    /// joint limits (the Pusher's physics before MuJoCo's Euler; `substeps = 4` was its default).
+    Rapier,
+}
+
+impl PusherIntegrator {
+    /// The parameter's values.
+    pub const NAMES: &'static [&'static str] = &["euler", "rapier"];
+
+    /// The parameter's value.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PusherIntegrator::Euler => "euler",
+            PusherIntegrator::Rapier => "rapier",
         }
     }
 }
@@ -213,7 +242,7 @@ impl Pusher {
             substeps: options.substeps,
             gravity: [0.0; 3],
             engine: options.engine,
-            integrator: if chain {
+            integrator: if chain || options.integrator == PusherIntegrator::Euler {
                 Integrator::Euler
             } else {
                 Integrator::Rk4
@@ -769,6 +798,10 @@ pub(crate) fn bind_params(
             PUSHER_SUBSTEPS,
             (1, crate::reach::REACH_MAX_REPEAT),
         )?,
+        integrator: match p.choice("integrator", "euler", PusherIntegrator::NAMES)? {
+            "rapier" => PusherIntegrator::Rapier,
+            _ => PusherIntegrator::Euler,
+        },
         engine: EngineKind::Rapier,
         contacts: match p.choice("contacts", "mujoco", PusherContacts::NAMES)? {
             "rigid" => PusherContacts::Rigid,
@@ -778,8 +811,9 @@ pub(crate) fn bind_params(
     Ok((options, p.finish()?))
 }
 
-/// Registry entry: `pusher` (alias `Pusher-v5`); parameters `substeps` (rapier solver substeps
-/// per 0.01 s physics step, default [`PUSHER_SUBSTEPS`]) and `contacts` (`"mujoco"`, the
+/// Registry entry: `pusher` (alias `Pusher-v5`); parameters `integrator` (`"euler"`, the
+/// default, or `"rapier"`: [`PusherIntegrator`]), `substeps` (per 0.01 s physics step, default
+/// [`PUSHER_SUBSTEPS`]) and `contacts` (`"mujoco"`, the
 /// default, or `"rigid"`: [`PusherContacts`]).
 pub(crate) fn registration() -> crate::Registration {
     crate::Registration::new("pusher", |params| {

@@ -172,7 +172,19 @@ fn the_recorded_cases_replay_against_mujoco() {
         let f = pusher_fidelity(case, PusherOptions::default()).unwrap();
         assert_eq!(f.pushes, pushes);
         let e = (f.episode_return - f.reference_return).abs() / f.reference_return.abs();
-        assert!(e < 0.005, "case {i}: return error {e}");
+        eprintln!(
+            "case {i}: mean tip error {:.3e} m, return error {e:.2e}, object {:.3e} of {:.3e} m",
+            f.mean_tip_error, f.object_error, f.object_moved
+        );
+        assert!(e < 0.001, "case {i}: return error {e}");
+        // On MuJoCo's Euler rapier gives the contact-free cases back (0.07 mm at worst).
+        if !pushes {
+            assert!(
+                f.mean_tip_error < 1e-3,
+                "case {i}: mean tip error {} m",
+                f.mean_tip_error
+            );
+        }
         if pushes {
             assert!(
                 f.object_moved > 0.02,
@@ -182,27 +194,28 @@ fn the_recorded_cases_replay_against_mujoco() {
             let ratio =
                 f.object_error / f.object_moved.max(sacsim_envs::golden::PUSHER_OBJECT_FLOOR);
             assert!(
-                ratio < 1.2,
+                ratio < 0.5,
                 "case {i}: object error {ratio} of the distance moved"
             );
             ratios.push(ratio);
         }
     }
-    // MuJoCo's soft contacts push the object as MuJoCo does: 10 of the 12 pushes end within
-    // 30% of the distance MuJoCo moved it (the rest follow the arm's own gap, README "Pusher";
-    // 9 with one contact for a capsule on the table, where MuJoCo has one per end cap). On
-    // rapier's rigid contacts every push overshoots (8.6 times the distance at worst).
+    // MuJoCo's soft contacts on MuJoCo's Euler push the object as MuJoCo does: 11 of the 12
+    // pushes end within 30% of the distance MuJoCo moved it, ten within 3%; case 21 at 34%
+    // (10 with rapier's own integrator and hard limits, 9 with one contact for a capsule on
+    // the table, where MuJoCo has one per end cap). On rapier's rigid contacts every push
+    // overshoots (8.6 times the distance at worst).
     assert_eq!(ratios.len(), 12);
     let close = ratios.iter().filter(|r| **r <= 0.3).count();
-    assert!(close >= 10, "{close} of 12 pushes within 30%: {ratios:?}");
+    assert!(close >= 11, "{close} of 12 pushes within 30%: {ratios:?}");
 }
 
 /// The chain engine on MuJoCo's Euler, one step per 0.01 s as the recording's, gives back the
 /// contact-free cases: the tip to a nanometre on every step before MuJoCo's wrist touches its
 /// table (case 22, at step 97: the chain engine has no table), every case's mean within the
 /// 3 mm bar, the return within 0.1% (Pusher-v5's reward reads the positions of 0.01 s before
-/// the state; sacsim's the state's). What rapier misses there (README, "Pusher") is the
-/// recording's coarse integration, not the model. At four Euler steps per 0.01 s the same
+/// the state; sacsim's the state's). The env's rapier on MuJoCo's Euler does as well
+/// ([`the_recorded_cases_replay_against_mujoco`]). At four Euler steps per 0.01 s the same
 /// engine leaves the recording, so the figure tells the integrators apart.
 #[test]
 fn the_chain_engines_euler_gives_back_the_contact_free_cases() {

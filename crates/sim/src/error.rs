@@ -236,16 +236,6 @@ pub enum SimError {
         /// What is wrong.
         message: String,
     },
-    /// An integrator asked of an engine that integrates its own way.
-    #[error(
-        "the {engine} engine integrates with its own semi-implicit substeps: integrator \"{integrator}\" is the chain engine's (use engine = \"chain\")"
-    )]
-    OwnIntegrator {
-        /// The engine.
-        engine: crate::EngineKind,
-        /// The integrator asked for.
-        integrator: crate::Integrator,
-    },
     /// Simulation parameters out of range.
     #[error("simulation parameter {field} is {value}: expected {expected}")]
     BadParameter {
@@ -256,9 +246,13 @@ pub enum SimError {
         /// What is allowed.
         expected: &'static str,
     },
-    /// A robot or a setting that MuJoCo's soft contacts cannot take.
-    #[error("MuJoCo's soft contacts (ContactModel::MuJoCo): {reason}")]
+    /// A robot or a setting that MuJoCo's soft contacts, or MuJoCo's Euler on rapier, cannot
+    /// take (both compute the step from the chain engine's model of the robot).
+    #[error("{what}: {reason}")]
     SoftContacts {
+        /// `MuJoCo's soft contacts (ContactModel::MuJoCo)` or `MuJoCo's Euler on rapier
+        /// (integrator Euler)`.
+        what: &'static str,
         /// What cannot be taken, and what to do instead.
         reason: String,
     },

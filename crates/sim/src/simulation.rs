@@ -25,9 +25,15 @@ pub struct SimParameters {
     pub gravity: [f64; 3],
     /// The engine. Default [`EngineKind::Rapier`].
     pub engine: EngineKind,
-    /// The chain engine's integrator (MuJoCo's `<option integrator>`). Default
-    /// [`Integrator::Rk4`]. Rapier integrates its own semi-implicit substeps and takes only the
-    /// default here.
+    /// The integrator (MuJoCo's `<option integrator>`). Default [`Integrator::Rk4`]: on the
+    /// chain engine RK4, on rapier rapier's own semi-implicit substeps (its Coriolis term
+    /// implicit, its limits hard). [`Integrator::Euler`] is MuJoCo's `mj_Euler` on both: on
+    /// rapier, `substeps` steps of `dt / substeps`, each with the joints' limits MuJoCo's soft
+    /// rows (the chain engine's parameters: the file's `<sacsim:soft_limit>` for it, or
+    /// MuJoCo's defaults), solved with any soft contacts, and rapier's implicit Coriolis term
+    /// undone, so the multibody takes MuJoCo's `(M + h D)^-1` step. It computes the step from
+    /// the chain engine's model of the robot, so a robot that engine refuses, or a position
+    /// servo, is refused.
     pub integrator: Integrator,
 }
 
@@ -126,12 +132,6 @@ impl Simulation {
                 field: "substeps",
                 value: 0.0,
                 expected: "at least 1",
-            }));
-        }
-        if params.engine != EngineKind::Chain && params.integrator != Integrator::default() {
-            return Err(refuse(SimError::OwnIntegrator {
-                engine: params.engine,
-                integrator: params.integrator,
             }));
         }
         surroundings.validate().map_err(refuse)?;

@@ -715,22 +715,72 @@ fn chain_euler_steps_as_mujocos_semi_implicit_euler_with_implicit_damping() {
     );
 }
 
-/// Rapier integrates its own way: asking it for Euler is refused, naming the engine and the
-/// integrator.
+/// The worst joint gap, over 300 steps of 0.01 s under a torque sequence that drives joints
+/// past their limits, between rapier on `integrator` and the chain engine on MuJoCo's Euler, for
+/// a bundled robot (gravity on), in rad or m.
+fn rapier_against_chain_euler(file: &str, integrator: sacsim_sim::Integrator) -> f64 {
+    use sacsim_sim::{EngineKind, Integrator};
+    let sim = |engine, integrator| {
+        let params = SimParameters {
+            dt: 0.01,
+            substeps: 1,
+            engine,
+            integrator,
+            ..SimParameters::default()
+        };
+        // The chain engine touches nothing: the Pusher's links do not collide with each other here.
+        let mut description = RobotDescription::from_file(asset(file)).expect("loads");
+        description.self_collision = false;
+        Simulation::new(description, params).expect("builds")
+    };
+    let mut rapier = sim(EngineKind::Rapier, integrator);
+    let mut chain = sim(EngineKind::Chain, Integrator::Euler);
+    let n = chain.dof();
+    let efforts: Vec<f64> = chain
+        .description()
+        .movable_joints()
+        .map(|j| j.effort.unwrap_or(1.0).clamp(0.5, 5.0))
+        .collect();
+    let mut worst: f64 = 0.0;
+    for k in 0..300 {
+        // A square wave per joint, each with its own period: full effort one way, then the other.
+        let u: Vec<f64> = (0..n)
+            .map(|j| {
+                let phase = (k / (20 + 7 * j)) % 2;
+                if phase == 0 { efforts[j] } else { -efforts[j] }
+            })
+            .collect();
+        rapier.step(&u).unwrap();
+        chain.step(&u).unwrap();
+        let (a, b) = (rapier.q(), chain.q());
+        for (x, y) in a.iter().zip(&b) {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    worst
+}
+
+/// On MuJoCo's Euler (`integrator = Euler`), the rapier multibody takes the chain engine's
+/// Euler step: MuJoCo's soft limits solved together, rapier's implicit Coriolis term undone, and
+/// where rapier's energy guard dropped that term, its extra taken back. On every bundled robot
+/// the chain engine takes, over 3 s of torques that throw the joints into their limits, the two
+/// stay within 2e-4 rad; rapier's own integrator is 0.1 rad and more away.
 #[test]
-fn rapier_refuses_an_integrator() {
-    let params = SimParameters {
-        integrator: sacsim_sim::Integrator::Euler,
-        ..SimParameters::default()
-    };
-    let err = match Simulation::from_file(data("spinner.urdf"), params) {
-        Ok(_) => panic!("rapier should refuse integrator euler"),
-        Err(e) => e.to_string(),
-    };
-    assert!(
-        err.contains("spinner.urdf") && err.contains("rapier") && err.contains("\"euler\""),
-        "{err}"
-    );
+fn rapier_on_mujocos_euler_steps_as_the_chain_engines_euler() {
+    use sacsim_sim::Integrator;
+    for file in ["arm7.urdf", "planar3.urdf", "pusher.urdf", "reacher.urdf"] {
+        let euler = rapier_against_chain_euler(file, Integrator::Euler);
+        let own = rapier_against_chain_euler(file, Integrator::Rk4);
+        eprintln!("{file}: rapier on Euler {euler:.2e}, rapier's own {own:.2e}");
+        assert!(
+            euler < 2e-4,
+            "{file}: rapier on Euler is {euler} from the chain engine"
+        );
+        assert!(
+            own > 50.0 * euler,
+            "{file}: rapier's own integrator is only {own} away"
+        );
+    }
 }
 
 /// Every URDF under `assets/urdf/`, sorted.

@@ -24,7 +24,8 @@ use crate::{
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum EngineKind {
     /// A rapier multibody: semi-implicit Euler substeps, rapier's hard limits and servos, and
-    /// sacsim's segmented soft limits on top (f32). The default.
+    /// sacsim's segmented soft limits on top (f32); or, on [`Integrator::Euler`], MuJoCo's Euler
+    /// step with its soft limits. The default.
     #[default]
     Rapier,
     /// sacsim's own reduced-coordinate engine for kinematic trees (f64): MuJoCo's equations of

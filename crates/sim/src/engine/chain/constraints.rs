@@ -5,7 +5,37 @@ use super::mass::chol_solve;
 use super::{Chain, MIN_REGULARIZER, Work};
 use crate::engine::Backend as _;
 
+/// One violated joint limit as a row of MuJoCo's constraint problem: the row's direction is
+/// `side` on joint `dof` (`+1` a lower limit, `-1` an upper), its reference acceleration `aref`
+/// and regularizer `r` from the joint's `solref`/`solimp` and `dof_invweight0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LimitRow {
+    pub dof: usize,
+    pub side: f64,
+    pub aref: f64,
+    pub r: f64,
+}
+
 impl Chain {
+    /// Every violated joint limit at `(q, qd)`, one row each, into `out`, in joint order.
+    pub(crate) fn limit_rows(&self, q: &[f64], qd: &[f64], out: &mut Vec<LimitRow>) {
+        out.clear();
+        for (j, d) in self.dofs.iter().enumerate() {
+            for (side, dist) in [(1.0, q[j] - d.limits[0]), (-1.0, d.limits[1] - q[j])] {
+                if dist >= 0.0 {
+                    continue;
+                }
+                let (imp, k, b) = d.soft.coefficients(-dist);
+                out.push(LimitRow {
+                    dof: j,
+                    side,
+                    aref: -b * side * qd[j] - k * dist,
+                    r: ((1.0 - imp) / imp * d.invweight0).max(MIN_REGULARIZER),
+                });
+            }
+        }
+    }
+
     /// Adds to the smooth acceleration `qdd` (with `w.chol` the factor of `M(q)`) the effect of
     /// every violated joint limit, one soft constraint row each, solved as MuJoCo solves them.
     pub(super) fn limit_forces(&self, q: &[f64], qd: &[f64], w: &mut Work, qdd: &mut [f64]) {
@@ -13,18 +43,13 @@ impl Chain {
         // Violated limits: one row each.
         w.rows.clear();
         w.row_reg.clear();
-        for (j, d) in self.dofs.iter().enumerate() {
-            for (side, dist) in [(1.0, q[j] - d.limits[0]), (-1.0, d.limits[1] - q[j])] {
-                if dist >= 0.0 {
-                    continue;
-                }
-                let (imp, k, b) = d.soft.coefficients(-dist);
-                let aref = -b * side * qd[j] - k * dist;
-                w.rows.push((j, side, side * qdd[j] - aref));
-                w.row_reg
-                    .push(((1.0 - imp) / imp * d.invweight0).max(MIN_REGULARIZER));
-            }
+        let mut rows = std::mem::take(&mut w.limit_rows);
+        self.limit_rows(q, qd, &mut rows);
+        for r in &rows {
+            w.rows.push((r.dof, r.side, r.side * qdd[r.dof] - r.aref));
+            w.row_reg.push(r.r);
         }
+        w.limit_rows = rows;
         if w.rows.is_empty() {
             return;
         }

@@ -56,9 +56,33 @@ impl Chain {
     }
 
     /// Solves `M x = v` in place, `M` the mass matrix (armature included) that the last
-    /// [`Self::smooth_acceleration`] factored, at its state.
+    /// [`Self::smooth_acceleration`] factored, at its state; after [`Self::euler_acceleration`],
+    /// `M + h D`.
     pub(crate) fn solve_mass(&self, v: &mut [f64]) {
         chol_solve(&self.work.chol, v, self.dof());
+    }
+
+    /// MuJoCo's Euler acceleration at the state of the last [`Self::smooth_acceleration`]
+    /// under the generalized forces `extra` (constraints, in joint order), into `out`:
+    /// `(M + h D)^-1 (gear u - D qd - c + extra)`, the joints' damping implicit.
+    pub(crate) fn euler_acceleration(
+        &mut self,
+        qd: &[f64],
+        u: &[f64],
+        extra: &[f64],
+        h: f64,
+        out: &mut [f64],
+    ) {
+        let n = self.dof();
+        let mut w = std::mem::take(&mut self.work);
+        for (i, d) in self.dofs.iter().enumerate() {
+            out[i] = d.gear * u[i] - d.damping * qd[i] - w.tau[i] + extra[i];
+            // `w.mass` is factored already (in `w.chol`): it now takes the damping.
+            w.mass[i * n + i] += h * d.damping;
+        }
+        cholesky(&mut w.chol, &w.mass, n);
+        chol_solve(&w.chol, out, n);
+        self.work = w;
     }
 
     /// Advances `substeps` RK4 steps of `dt / substeps` with controls `u` held.

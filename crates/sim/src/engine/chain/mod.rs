@@ -99,6 +99,7 @@ struct Work {
     row_force: Vec<f64>,
     /// `M^-1 J_r'` per row (n each).
     minv_jt: Vec<f64>,
+    limit_rows: Vec<constraints::LimitRow>,
     unit: Vec<f64>,
 }
 
@@ -249,6 +250,7 @@ impl Chain {
             row_reg: Vec::with_capacity(2 * n),
             row_force: Vec::with_capacity(2 * n),
             minv_jt: Vec::with_capacity(2 * n * n),
+            limit_rows: Vec::with_capacity(2 * n),
             unit: vec![0.0; n],
         };
         let zeros = vec![0.0; n];

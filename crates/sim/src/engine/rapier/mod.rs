@@ -3,9 +3,11 @@
 //! sacsim's segmented soft limits on top ([`soft_limit`]); contacts between the links'
 //! collision primitives, free objects and static scenery when there is something to touch
 //! ([`contacts`]), pushing with rapier's rigid contacts or with MuJoCo's soft ones computed by
-//! sacsim ([`soft_contacts`]).
+//! sacsim ([`soft_contacts`]). On MuJoCo's Euler ([`crate::Integrator::Euler`]) the limits are
+//! MuJoCo's soft rows and rapier's implicit Coriolis term is undone ([`coriolis`]).
 
 mod contacts;
+mod coriolis;
 mod soft_contacts;
 mod soft_limit;
 
@@ -214,8 +216,15 @@ impl RapierBackend {
             params.gravity[1] as Real,
             params.gravity[2] as Real,
         );
-        world.integration_parameters.dt = params.dt as Real;
-        world.integration_parameters.num_solver_iterations = params.substeps;
+        let euler = params.integrator == crate::Integrator::Euler;
+        if euler {
+            // MuJoCo's Euler: `substeps` whole steps of dt / substeps.
+            world.integration_parameters.dt = (params.dt / params.substeps as f64) as Real;
+            world.integration_parameters.num_solver_iterations = 1;
+        } else {
+            world.integration_parameters.dt = params.dt as Real;
+            world.integration_parameters.num_solver_iterations = params.substeps;
+        }
         let handles = robot.insert_using_multibody_joints(
             &mut world.bodies,
             &mut world.colliders,
@@ -276,7 +285,12 @@ impl RapierBackend {
                     parent: h.link1,
                     limits: [joint.lower, joint.upper],
                     damping: joint.damping as Real,
-                    soft: joint.soft_limit_on(EngineKind::Rapier).map(|s| (s, 0.0)),
+                    // On MuJoCo's Euler every limit is a soft row of the step's problem.
+                    soft: if euler {
+                        None
+                    } else {
+                        joint.soft_limit_on(EngineKind::Rapier).map(|s| (s, 0.0))
+                    },
                     motor: false,
                 });
             }
@@ -298,6 +312,18 @@ impl RapierBackend {
             {
                 let link = mb.link_mut(s.link).expect("link of this multibody");
                 link.joint.data.limit_axes.remove(JointAxesMask::LIN_X);
+            }
+            if euler {
+                // MuJoCo's soft limits replace rapier's hard ones.
+                for s in &slots {
+                    let axes = if s.prismatic {
+                        JointAxesMask::LIN_X
+                    } else {
+                        JointAxesMask::ANG_X
+                    };
+                    let link = mb.link_mut(s.link).expect("link of this multibody");
+                    link.joint.data.limit_axes.remove(axes);
+                }
             }
             if slots.iter().any(|s| s.soft.is_some()) {
                 // A soft limit replaces rapier's hard one, and needs the joint's effective
@@ -476,10 +502,11 @@ impl RapierBackend {
             .get(h)
             .expect("multibody exists");
         for (i, (s, &u)) in self.slots.iter().zip(controls).enumerate() {
-            if u == 0.0 {
+            let extra = self.soft.torques.get(i).copied().unwrap_or(0.0);
+            if u == 0.0 && extra == 0.0 {
                 continue;
             }
-            let effort = s.gear * u as Real * self.effort_scale[i];
+            let effort = s.gear * u as Real * self.effort_scale[i] + extra as Real;
             let Some(link) = mb.link(s.link) else {
                 continue;
             };
@@ -497,6 +524,55 @@ impl RapierBackend {
                 self.world.bodies[s.parent].add_torque(-axis * effort, false);
             }
         }
+    }
+
+    /// Whether this world steps as MuJoCo's Euler ([`crate::Integrator::Euler`]): each step
+    /// the joints' limits solved with the contacts as MuJoCo's soft rows, and rapier's implicit
+    /// Coriolis term undone, so its multibody takes MuJoCo's `(M + h D)^-1` step.
+    fn euler(&self) -> bool {
+        self.params.integrator == crate::Integrator::Euler
+    }
+
+    /// After a step on MuJoCo's Euler: where rapier's energy guard dropped its implicit term
+    /// (and solved the compensated force with the plain matrix), takes its extra velocity
+    /// `h x` and displacement `h^2 x` back, so the step is MuJoCo's. Which of the two solves
+    /// rapier took is read from its free acceleration: the one it is nearer to.
+    fn take_back_guard(&mut self) {
+        let Some(handle) = self.multibody else {
+            return;
+        };
+        if self.soft.expected.is_empty() {
+            return;
+        }
+        let h = self.params.dt / self.params.substeps as f64;
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(handle)
+            .expect("multibody exists");
+        let acc = mb.generalized_acceleration();
+        let (mut off, mut off_guard) = (0.0f64, 0.0f64);
+        for &(i, a, back) in &self.soft.expected {
+            off = off.max((acc[i] as f64 - a).abs());
+            off_guard = off_guard.max((acc[i] as f64 - a - back).abs());
+        }
+        if off_guard >= off {
+            return;
+        }
+        self.displacement.iter_mut().for_each(|d| *d = 0.0);
+        for &(i, _, back) in &self.soft.expected {
+            self.displacement[i] = (-h * h * back) as Real;
+        }
+        mb.apply_displacements(&self.displacement);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for &(i, _, back) in &self.soft.expected {
+                v[i] -= (h * back) as Real;
+            }
+        }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        self.sync_link_colliders();
     }
 
     fn q(&self) -> Vec<f64> {
@@ -636,6 +712,15 @@ impl Backend for RapierBackend {
     }
 
     fn step(&mut self, controls: &[f64]) {
+        if self.euler() {
+            for _ in 0..self.params.substeps {
+                self.compute_soft_contacts(controls);
+                self.apply_efforts(controls);
+                self.world.step();
+                self.take_back_guard();
+            }
+            return;
+        }
         self.compute_soft_contacts(controls);
         if self.has_soft_limits {
             self.step_with_soft_limits(controls);

@@ -3,6 +3,11 @@
 //! a step; their normal forces from MuJoCo's regularized problem, solved by projected
 //! Gauss-Seidel; and those forces held over the step as user forces on the links, as MuJoCo's
 //! `Euler` holds its constraint forces. rapier's own solver leaves these pairs alone.
+//!
+//! On MuJoCo's Euler ([`crate::Integrator::Euler`] on rapier, contacts soft or rigid) the same
+//! step also takes the joints' limits as MuJoCo's soft rows, solved with the contacts, and adds
+//! the torques that undo rapier's implicit Coriolis term ([`super::coriolis`]), so the multibody
+//! takes MuJoCo's `(M + h D)^-1` step.
 
 use nalgebra::{DMatrix, DVector};
 use rapier3d::parry::query;
@@ -78,6 +83,10 @@ fn plane_capsule(
     })
 }
 
+/// What [`SimError::SoftContacts`] names.
+const SOFT_CONTACTS: &str = "MuJoCo's soft contacts (ContactModel::MuJoCo)";
+const EULER: &str = "MuJoCo's Euler on rapier (integrator Euler)";
+
 /// Projected Gauss-Seidel sweeps at most (a step has a handful of contacts; the Pusher's
 /// converge in a few).
 const MAX_SWEEPS: usize = 200;
@@ -90,28 +99,48 @@ struct Pair {
     invweight: f64,
 }
 
-/// One active contact of a step.
+/// What a row of a step's problem pushes on.
+#[derive(Clone, Copy)]
+enum Push {
+    /// A contact: its normal (from the first shape to the second), its point, and the two
+    /// shapes' bodies.
+    Contact {
+        normal: Vector,
+        point: Vector,
+        bodies: [Option<RigidBodyHandle>; 2],
+    },
+    /// A joint's limit (MuJoCo's Euler only).
+    Limit(usize),
+}
+
+/// One active row of a step: a contact or a violated joint limit.
 struct Row {
-    /// Its normal's generalized direction: `jc . qd` is how fast the shapes part.
-    jc: DVector<f64>,
+    /// Its generalized direction, in the joints' order: `jq . qd` is how fast the row opens.
+    jq: Vec<f64>,
     aref: f64,
     r: f64,
-    normal: Vector,
-    point: Vector,
-    bodies: [Option<RigidBodyHandle>; 2],
+    on: Push,
 }
 
 /// The soft contact model of one world: its parameters, the pairs that may touch (found once,
 /// when the world is built) and the forces of the step under way.
 #[derive(Debug, Clone, Default)]
 pub(super) struct SoftContactState {
-    /// The model's parameters, and the same tree on the chain engine, for the free acceleration
-    /// and the mass matrix MuJoCo's problem starts from (rapier computes its own only inside its
-    /// step); `None` when contacts are rigid.
-    model: Option<(SoftContacts, Box<crate::engine::chain::Chain>)>,
+    /// The model's parameters; `None` when contacts are rigid.
+    model: Option<SoftContacts>,
+    /// The same tree on the chain engine, for the free acceleration and the mass matrix MuJoCo's
+    /// problem starts from (rapier computes its own only inside its step): set with soft
+    /// contacts, and on MuJoCo's Euler.
+    chain: Option<Box<crate::engine::chain::Chain>>,
     pairs: Vec<Pair>,
     /// This step's forces: body, force and point, in the world.
     forces: Vec<(RigidBodyHandle, Vector, Vector)>,
+    /// This step's joint torques on MuJoCo's Euler (limits, and the explicit Coriolis term), in
+    /// the joints' order; empty otherwise.
+    pub(super) torques: Vec<f64>,
+    /// On MuJoCo's Euler, per joint: its multibody dof, the step's acceleration and what rapier's
+    /// energy guard would add to it.
+    pub(super) expected: Vec<(usize, f64, f64)>,
     /// Every contact within the margin at the start of the last physics step, as MuJoCo's
     /// `data.contact` lists them after `mj_step` (those no joint can move along included), or
     /// of the state last set; with the index of its pair. Reused from step to step.
@@ -127,11 +156,16 @@ impl SoftContactState {
     /// Refuses a position servo: the free acceleration MuJoCo's problem starts from is the
     /// chain engine's, under the joints' torques, and knows no servo.
     pub(super) fn check_servo(&self) -> Result<(), SimError> {
-        match self.model {
-            Some(_) => Err(SimError::SoftContacts {
+        match (&self.model, &self.chain) {
+            (Some(_), _) => Err(SimError::SoftContacts {
+                what: SOFT_CONTACTS,
                 reason: "a joint's position servo: the contacts' free acceleration is computed from the joints' torques (use torque control, or rigid contacts)".into(),
             }),
-            None => Ok(()),
+            (None, Some(_)) => Err(SimError::SoftContacts {
+                what: EULER,
+                reason: "a joint's position servo: the step is computed from the joints' torques (use torque control, or rapier's own integrator)".into(),
+            }),
+            (None, None) => Ok(()),
         }
     }
 }
@@ -175,15 +209,27 @@ impl RapierBackend {
     /// mass, or the inverse mass of a link on slides only. Refuses a robot the chain engine
     /// cannot build, since the free acceleration comes from it.
     pub(super) fn set_up_soft_contacts(&mut self) -> Result<(), SimError> {
-        let crate::ContactModel::MuJoCo(model) = self.surroundings.contacts else {
-            return Ok(());
+        let model = match self.surroundings.contacts {
+            crate::ContactModel::MuJoCo(model) => Some(model),
+            crate::ContactModel::Rigid => None,
         };
+        if model.is_none() && !self.euler() {
+            return Ok(());
+        }
         let mut chain = crate::engine::chain::Chain::new(&self.description, self.params.gravity)
             .map_err(|e| SimError::SoftContacts {
+                what: if model.is_some() { SOFT_CONTACTS } else { EULER },
                 reason: format!(
-                    "their free acceleration comes from the chain engine's model of the robot, which refuses it: {e}"
+                    "the free acceleration comes from the chain engine's model of the robot, which refuses it: {e}"
                 ),
             })?;
+        let Some(model) = model else {
+            self.soft = SoftContactState {
+                chain: Some(Box::new(chain)),
+                ..SoftContactState::default()
+            };
+            return Ok(());
+        };
         let weights = self.inverse_weights(&mut chain);
         let weight = |h: ColliderHandle| match self.owners.get(&h) {
             Some(BodyRef::Link(i)) => weights[*i],
@@ -219,9 +265,12 @@ impl RapierBackend {
             }
         }
         self.soft = SoftContactState {
-            model: Some((model, Box::new(chain))),
+            model: Some(model),
+            chain: Some(Box::new(chain)),
             pairs,
             forces: Vec::new(),
+            torques: Vec::new(),
+            expected: Vec::new(),
             found: Vec::new(),
         };
         Ok(())
@@ -344,7 +393,7 @@ impl RapierBackend {
     /// Finds the contacts of the state just set (as MuJoCo's `mj_forward` would list them), in
     /// place of the last step's.
     pub(super) fn refresh_soft_contacts(&mut self) {
-        if let Some(&(model, _)) = self.soft.model.as_ref() {
+        if let Some(model) = self.soft.model {
             let mut found = std::mem::take(&mut self.soft.found);
             self.contacts_now(model.margin as Real, &mut found);
             self.soft.found = found;
@@ -352,22 +401,32 @@ impl RapierBackend {
     }
 
     /// This step's soft contact forces, from the state at its start (held over the step by
-    /// [`Self::apply_efforts`]).
+    /// [`Self::apply_efforts`]). On MuJoCo's Euler ([`Self::euler`]) the joints' limits are rows
+    /// of the same problem, and the step's joint torques also undo rapier's implicit Coriolis
+    /// term ([`crate::engine::chain::Chain::explicit_coriolis_torques`]).
     pub(super) fn compute_soft_contacts(&mut self, controls: &[f64]) {
         self.soft.forces.clear();
-        let Some(&(model, _)) = self.soft.model.as_ref() else {
+        self.soft.torques.clear();
+        self.soft.expected.clear();
+        let euler = self.euler();
+        let model = self.soft.model;
+        if let Some(model) = model {
+            let mut found = std::mem::take(&mut self.soft.found);
+            self.contacts_now(model.margin as Real, &mut found);
+            self.soft.found = found;
+        } else if !euler {
             return;
-        };
-        let mut found = std::mem::take(&mut self.soft.found);
-        self.contacts_now(model.margin as Real, &mut found);
-        self.soft.found = found;
+        }
         let Some(mb) = self.multibody() else {
             return;
         };
         let n = mb.ndofs();
         let qd = DVector::from_iterator(n, mb.generalized_velocity().iter().map(|v| *v as f64));
+        let h = self.params.dt / self.params.substeps as f64;
+        let step = if euler { h } else { self.params.dt };
         let mut rows = Vec::new();
         for (k, c) in &self.soft.found {
+            let Some(model) = model else { break };
             let pair = &self.soft.pairs[*k];
             let bodies = [
                 self.world.colliders[pair.c1].parent(),
@@ -385,57 +444,112 @@ impl RapierBackend {
             if jc.amax() < 1e-9 {
                 continue;
             }
-            let (aref, r) =
-                model.reference(c.dist as f64, jc.dot(&qd), pair.invweight, self.params.dt);
+            let (aref, r) = model.reference(c.dist as f64, jc.dot(&qd), pair.invweight, step);
+            let jq = self.slots.iter().map(|s| jc[s.assembly]).collect();
             rows.push(Row {
-                jc,
+                jq,
                 aref,
                 r,
-                normal,
-                point,
-                bodies,
+                on: Push::Contact {
+                    normal,
+                    point,
+                    bodies,
+                },
             });
-        }
-        if rows.is_empty() {
-            return;
         }
         // The free acceleration and the mass matrix, from the chain engine at rapier's state, in
         // the joints' order.
         let q = self.q();
         let qd_slots: Vec<f64> = self.slots.iter().map(|s| qd[s.assembly]).collect();
-        let Some((_, chain)) = self.soft.model.as_mut() else {
+        let Some(chain) = self.soft.chain.as_mut() else {
             return;
         };
+        if euler {
+            let mut limits = Vec::new();
+            chain.limit_rows(&q, &qd_slots, &mut limits);
+            for l in limits {
+                let mut jq = vec![0.0; q.len()];
+                jq[l.dof] = l.side;
+                rows.push(Row {
+                    jq,
+                    aref: l.aref,
+                    r: l.r,
+                    on: Push::Limit(l.dof),
+                });
+            }
+        } else if rows.is_empty() {
+            return;
+        }
         let mut free = vec![0.0; q.len()];
         chain.smooth_acceleration(&q, &qd_slots, controls, &mut free);
-        let jq: Vec<Vec<f64>> = rows
+        let a0: Vec<f64> = rows.iter().map(|r| dot(&r.jq, &free)).collect();
+        let solved: Vec<Vec<f64>> = rows
             .iter()
-            .map(|r| self.slots.iter().map(|s| r.jc[s.assembly]).collect())
-            .collect();
-        let a0: Vec<f64> = jq.iter().map(|j| dot(j, &free)).collect();
-        let solved: Vec<Vec<f64>> = jq
-            .iter()
-            .map(|j| {
-                let mut x = j.clone();
+            .map(|r| {
+                let mut x = r.jq.clone();
                 chain.solve_mass(&mut x);
                 x
             })
             .collect();
         let k = rows.len();
-        let a = DMatrix::<f64>::from_fn(k, k, |i, j| dot(&jq[i], &solved[j]));
+        let a = DMatrix::<f64>::from_fn(k, k, |i, j| dot(&rows[i].jq, &solved[j]));
         let force = solve_rows(&a, &a0, &rows);
+        let mut generalized = vec![0.0; q.len()];
+        let mut limit_torque = vec![0.0; q.len()];
         for (row, &f) in rows.iter().zip(&force) {
             if f <= 0.0 {
                 continue;
             }
-            let push = row.normal * f as Real;
-            for (b, sign) in row.bodies.iter().zip([-1.0, 1.0f32]) {
-                if let Some(b) = b
-                    && self.world.multibody_joints.rigid_body_link(*b).is_some()
-                {
-                    self.soft.forces.push((*b, push * sign, row.point));
-                }
+            for (g, j) in generalized.iter_mut().zip(&row.jq) {
+                *g += j * f;
             }
+            match row.on {
+                Push::Contact {
+                    normal,
+                    point,
+                    bodies,
+                } => {
+                    let push = normal * f as Real;
+                    for (b, sign) in bodies.iter().zip([-1.0, 1.0f32]) {
+                        if let Some(b) = b
+                            && self.world.multibody_joints.rigid_body_link(*b).is_some()
+                        {
+                            self.soft.forces.push((*b, push * sign, point));
+                        }
+                    }
+                }
+                Push::Limit(j) => limit_torque[j] += row.jq[j] * f,
+            }
+        }
+        if euler {
+            let mut a = vec![0.0; q.len()];
+            chain.euler_acceleration(&qd_slots, controls, &generalized, h, &mut a);
+            let mut x = DVector::<f64>::zeros(n);
+            for (s, a) in self.slots.iter().zip(&a) {
+                x[s.assembly] = *a;
+            }
+            let mb = self.multibody().expect("a multibody");
+            let undo = super::coriolis::implicit_coriolis_times(mb, &self.world.bodies, h, &x);
+            self.soft.torques = self
+                .slots
+                .iter()
+                .zip(&limit_torque)
+                .map(|(s, l)| undo[s.assembly] + l)
+                .collect();
+            // If rapier's energy guard drops the implicit term, it solves `f + h C a` with the plain
+            // matrix: `a + (M + h D)^-1 h C a`. That difference, to take back after the step.
+            let mut back: Vec<f64> = self.slots.iter().map(|s| undo[s.assembly]).collect();
+            if let Some(chain) = self.soft.chain.as_ref() {
+                chain.solve_mass(&mut back);
+            }
+            self.soft.expected = self
+                .slots
+                .iter()
+                .map(|s| s.assembly)
+                .zip(a)
+                .zip(back)
+                .map(|((i, a), b)| (i, a, b))
+                .collect();
         }
     }
 
