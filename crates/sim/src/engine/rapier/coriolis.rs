@@ -12,20 +12,48 @@
 //! velocity where the derivative of its `ω × (ω × r)` term has the parent's; the exact one moves
 //! rapier's step away from MuJoCo's by 0.1-0.6% of the acceleration at the Pusher's speeds.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, SMatrix, Vector3};
+use nalgebra::{DVector, Matrix3, SMatrix, Vector3};
 use rapier3d::prelude::*;
 
 fn v3(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x as f64, v.y as f64, v.z as f64)
 }
 
-/// rapier's `gcross_matrix_tr`: the transpose of `v`'s cross-product matrix.
-fn cross_tr(v: &Vector3<f64>) -> Matrix3<f64> {
-    v.cross_matrix().transpose()
+/// `J x` of a body Jacobian (rows 0-2 linear, 3-5 angular, rapier's f32): the two halves.
+fn times(j: &nalgebra::Matrix6xX<Real>, x: &DVector<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let mut out = [0.0f64; 6];
+    for (c, xc) in x.iter().enumerate() {
+        if *xc != 0.0 {
+            for (r, o) in out.iter_mut().enumerate() {
+                *o += j[(r, c)] as f64 * xc;
+            }
+        }
+    }
+    (
+        Vector3::new(out[0], out[1], out[2]),
+        Vector3::new(out[3], out[4], out[5]),
+    )
+}
+
+/// `out += J' (lin, ang)`.
+fn add_transposed(
+    j: &nalgebra::Matrix6xX<Real>,
+    lin: &Vector3<f64>,
+    ang: &Vector3<f64>,
+    out: &mut DVector<f64>,
+) {
+    for (c, o) in out.iter_mut().enumerate() {
+        *o += (0..3)
+            .map(|r| j[(r, c)] as f64 * lin[r] + j[(r + 3, c)] as f64 * ang[r])
+            .sum::<f64>();
+    }
 }
 
 /// `h C x`: rapier's implicit Coriolis term of `mb` at its current state (the one its next step
-/// starts from), with `h` the step, times `x` (in the multibody's dof order).
+/// starts from), with `h` the step, times `x` (in the multibody's dof order). rapier builds `C`
+/// as matrices (`coriolis_v`, `coriolis_w`: 3 x n per link, each from its parent's); their
+/// products with `x` follow the same recursion as 3-vectors. `(v×)' y = y × v` is rapier's
+/// `gcross_matrix_tr`.
 pub(super) fn implicit_coriolis_times(
     mb: &Multibody,
     bodies: &RigidBodySet,
@@ -35,21 +63,11 @@ pub(super) fn implicit_coriolis_times(
     let n = mb.ndofs();
     let nl = mb.num_links();
     let qd = DVector::<f64>::from_iterator(n, mb.generalized_velocity().iter().map(|v| *v as f64));
-    let jac: Vec<DMatrix<f64>> = (0..nl)
-        .map(|i| {
-            let j = mb.body_jacobian(i);
-            DMatrix::from_fn(6, n, |r, c| j[(r, c)] as f64)
-        })
-        .collect();
-    let omega: Vec<Vector3<f64>> = jac
-        .iter()
-        .map(|j| {
-            let w = j.rows(3, 3) * &qd;
-            Vector3::new(w[0], w[1], w[2])
-        })
-        .collect();
-    let mut cv: Vec<Matrix3xX<f64>> = vec![Matrix3xX::zeros(n); nl];
-    let mut cw: Vec<Matrix3xX<f64>> = vec![Matrix3xX::zeros(n); nl];
+    // Per link: its angular velocity, `J_w x`, and `coriolis_v x`, `coriolis_w x`.
+    let mut omega = vec![Vector3::zeros(); nl];
+    let mut jwx = vec![Vector3::zeros(); nl];
+    let mut cvx = vec![Vector3::zeros(); nl];
+    let mut cwx = vec![Vector3::zeros(); nl];
     let mut out = DVector::<f64>::zeros(n);
     for i in 0..nl {
         let link = mb.link(i).expect("link of this multibody");
@@ -67,61 +85,58 @@ pub(super) fn implicit_coriolis_times(
             s.m23 as f64,
             s.m33 as f64,
         );
-        let j = &jac[i];
-        let jw: Matrix3xX<f64> = j.fixed_rows::<3>(3).into_owned();
-        let w = omega[i];
+        let j = mb.body_jacobian(i);
+        let w = times(j, &qd).1;
+        let wx = times(j, x).1;
+        omega[i] = w;
+        jwx[i] = wx;
         // The gyroscopic derivative, `J_w' (ω× I - (I ω)×) J_w h`.
-        let gyro = w.cross_matrix() * inertia - (inertia * w).cross_matrix();
-        out += jw.transpose() * (gyro * (&jw * x) * h);
+        let gyro = (w.cross(&(inertia * wx)) - (inertia * w).cross(&wx)) * h;
+        add_transposed(j, &Vector3::zeros(), &gyro, &mut out);
         let pose = link.local_to_world();
         let c2 = v3(*pose * link.joint.data.local_frame2.translation);
         let c3 = v3(*pose * mprops.local_mprops.local_com);
-        let (mut cvi, cwi) = match link.parent_id() {
-            Some(p) => {
-                let parent = mb.link(p).expect("parent of this link");
-                let pprops = bodies[parent.rigid_body_handle()].mass_properties();
-                let c0 = v3(*parent.local_to_world() * pprops.local_mprops.local_com);
-                let r02 = c2 - c0;
-                let jpw: Matrix3xX<f64> = jac[p].fixed_rows::<3>(3).into_owned();
-                let wp = omega[p];
-                let rot = parent.local_to_world().rotation * link.joint.data.local_frame1.rotation;
-                let nd = link.joint.ndofs();
-                let mut tmp = SMatrix::<Real, 6, 6>::zeros();
-                link.joint.jacobian(&rot, &mut tmp.columns_mut(0, nd));
-                let sj = DMatrix::<f64>::from_fn(6, nd, |r, c| tmp[(r, c)] as f64);
-                let at = link.assembly_id();
-                let vj = &sj * qd.rows(at, nd);
-                let (vj_lin, vj_ang) = (
-                    Vector3::new(vj[0], vj[1], vj[2]),
-                    Vector3::new(vj[3], vj[4], vj[5]),
-                );
-                let mut cvi = cv[p].clone() + cross_tr(&r02) * &cw[p];
-                let mut cwi = cw[p].clone();
-                cvi += cross_tr(&(w.cross(&r02) + 2.0 * vj_lin)) * &jpw;
-                cvi += cross_tr(&vj_lin) * &jpw;
-                cvi += wp.cross_matrix() * cross_tr(&r02) * &jpw;
-                cwi -= vj_ang.cross_matrix() * &jpw;
-                if !link.joint.kinematic {
-                    let sv = sj.fixed_rows::<3>(0).into_owned();
-                    let sw = sj.fixed_rows::<3>(3).into_owned();
-                    let mut part = cvi.columns_mut(at, nd);
-                    part += 2.0 * wp.cross_matrix() * sv;
-                    let mut part = cwi.columns_mut(at, nd);
-                    part += wp.cross_matrix() * sw;
+        let (mut cv, mut cw) = (Vector3::zeros(), Vector3::zeros());
+        if let Some(p) = link.parent_id() {
+            let parent = mb.link(p).expect("parent of this link");
+            let pprops = bodies[parent.rigid_body_handle()].mass_properties();
+            let c0 = v3(*parent.local_to_world() * pprops.local_mprops.local_com);
+            let r02 = c2 - c0;
+            let (wp, pwx) = (omega[p], jwx[p]);
+            let rot = parent.local_to_world().rotation * link.joint.data.local_frame1.rotation;
+            let nd = link.joint.ndofs();
+            let mut sj = SMatrix::<Real, 6, 6>::zeros();
+            link.joint.jacobian(&rot, &mut sj.columns_mut(0, nd));
+            let at = link.assembly_id();
+            let (mut vj, mut sx) = ([0.0f64; 6], [0.0f64; 6]);
+            for c in 0..nd {
+                for r in 0..6 {
+                    vj[r] += sj[(r, c)] as f64 * qd[at + c];
+                    sx[r] += sj[(r, c)] as f64 * x[at + c];
                 }
-                (cvi, cwi)
             }
-            None => (Matrix3xX::zeros(n), Matrix3xX::zeros(n)),
-        };
+            let vj_lin = Vector3::new(vj[0], vj[1], vj[2]);
+            let vj_ang = Vector3::new(vj[3], vj[4], vj[5]);
+            cv = cvx[p] + cwx[p].cross(&r02);
+            cw = cwx[p];
+            cv += pwx.cross(&(w.cross(&r02) + 2.0 * vj_lin));
+            cv += pwx.cross(&vj_lin);
+            cv += wp.cross(&pwx.cross(&r02));
+            cw -= vj_ang.cross(&pwx);
+            if !link.joint.kinematic {
+                cv += 2.0 * wp.cross(&Vector3::new(sx[0], sx[1], sx[2]));
+                cw += wp.cross(&Vector3::new(sx[3], sx[4], sx[5]));
+            }
+        }
         let r23 = c3 - c2;
-        cvi += cross_tr(&r23) * &cwi;
-        cvi += cross_tr(&w.cross(&r23)) * &jw;
-        cvi += w.cross_matrix() * cross_tr(&r23) * &jw;
-        let lin = (&cvi * x).component_mul(&mass) * h;
-        let ang = inertia * (&cwi * x) * h;
-        out += j.fixed_rows::<3>(0).transpose() * lin + jw.transpose() * ang;
-        cv[i] = cvi;
-        cw[i] = cwi;
+        cv += cw.cross(&r23);
+        cv += wx.cross(&w.cross(&r23));
+        cv += w.cross(&wx.cross(&r23));
+        let lin = cv.component_mul(&mass) * h;
+        let ang = inertia * cw * h;
+        add_transposed(j, &lin, &ang, &mut out);
+        cvx[i] = cv;
+        cwx[i] = cw;
     }
     out
 }
