@@ -469,7 +469,11 @@ pub const PUSHER_OBJECT_FLOOR: f64 = 0.01;
 fn pusher_label(options: crate::PusherOptions) -> String {
     match options.engine {
         EngineKind::Rapier => format!(
-            "rapier, {} substeps per 0.01 s physics step, 5 physics steps per env step, {} contacts",
+            "rapier, {}, {} substeps per 0.01 s physics step, 5 physics steps per env step, {} contacts",
+            match options.integrator {
+                crate::PusherIntegrator::Euler => "MuJoCo's Euler",
+                crate::PusherIntegrator::Rapier => "rapier's own integrator",
+            },
             options.substeps,
             options.contacts.as_str()
         ),

@@ -442,9 +442,9 @@ fn the_scene_draws_the_contacts_while_the_arm_touches_the_object() {
 
 /// The Pusher's `touching` is the recording's `contact` flag: an arm shape and the object within
 /// MuJoCo's pair margin (4 mm, the sum of both geoms' 2 mm) at the start of the step's last
-/// physics step. No clear case ever touches, and on the pushing cases the flags differ on 30
-/// of the 771 touching steps (sacsim's arm is 21 mm from MuJoCo's on average there); counted
-/// within one geom's 2 mm from rapier's narrow phase, as before, they differed on 70.
+/// physics step. No clear case ever touches, and on the pushing cases the flags differ on 2
+/// of the 771 touching steps (30 on rapier's own integrator, whose arm was 21 mm from MuJoCo's
+/// there; 70 counted within one geom's 2 mm from rapier's narrow phase).
 #[test]
 fn the_touching_flag_is_the_recordings_contact() {
     let file = cases();
@@ -459,8 +459,9 @@ fn the_touching_flag_is_the_recordings_contact() {
         disagreeing += f.touches_disagreeing;
     }
     assert_eq!(recorded, 771);
+    eprintln!("{agreeing} agreeing, {disagreeing} disagreeing of {recorded} touching steps");
     assert!(
-        agreeing * 100 >= 95 * recorded && disagreeing * 100 <= 5 * recorded,
+        agreeing * 100 >= 99 * recorded && disagreeing * 100 <= recorded,
         "{agreeing} agreeing, {disagreeing} disagreeing of {recorded} touching steps"
     );
 }
