@@ -44,6 +44,19 @@ struct DofSlot {
     motor: bool,
 }
 
+impl DofSlot {
+    /// Takes rapier's hard limit off the joint (a soft limit replaces it).
+    fn drop_hard_limit(&self, mb: &mut Multibody) {
+        let axes = if self.prismatic {
+            JointAxesMask::LIN_X
+        } else {
+            JointAxesMask::ANG_X
+        };
+        let link = mb.link_mut(self.link).expect("link of this multibody");
+        link.joint.data.limit_axes.remove(axes);
+    }
+}
+
 /// The rapier world of one robot and where each of its joints lives in it.
 pub(crate) struct RapierBackend {
     /// Kept to rebuild the world after a non-finite state.
@@ -316,13 +329,7 @@ impl RapierBackend {
             if euler {
                 // MuJoCo's soft limits replace rapier's hard ones.
                 for s in &slots {
-                    let axes = if s.prismatic {
-                        JointAxesMask::LIN_X
-                    } else {
-                        JointAxesMask::ANG_X
-                    };
-                    let link = mb.link_mut(s.link).expect("link of this multibody");
-                    link.joint.data.limit_axes.remove(axes);
+                    s.drop_hard_limit(mb);
                 }
             }
             if slots.iter().any(|s| s.soft.is_some()) {
@@ -330,13 +337,7 @@ impl RapierBackend {
                 // inertia 1 / (M^-1)_jj: read from the factored mass matrix of one step taken
                 // without damping, at the file's zero configuration.
                 for s in slots.iter().filter(|s| s.soft.is_some()) {
-                    let axes = if s.prismatic {
-                        JointAxesMask::LIN_X
-                    } else {
-                        JointAxesMask::ANG_X
-                    };
-                    let link = mb.link_mut(s.link).expect("link of this multibody");
-                    link.joint.data.limit_axes.remove(axes);
+                    s.drop_hard_limit(mb);
                 }
                 world.step();
                 let (mb, _) = world.multibody_joints.get_mut(mb_handle).expect("inserted");
