@@ -783,6 +783,46 @@ fn rapier_on_mujocos_euler_steps_as_the_chain_engines_euler() {
     }
 }
 
+/// MuJoCo's Euler on rapier computes each step from the joints' torques on the chain engine's
+/// model: a position servo is refused, naming the integrator and the servo, and so is a robot
+/// the chain engine refuses (a joint that moves no mass), naming the joint.
+#[test]
+fn rapier_on_mujocos_euler_refuses_what_it_cannot_step() {
+    let params = SimParameters {
+        integrator: sacsim_sim::Integrator::Euler,
+        ..SimParameters::default()
+    };
+    let mut sim = Simulation::from_file(asset("arm7.urdf"), params).expect("loads");
+    let servo = sacsim_sim::PositionServo {
+        stiffness: 100.0,
+        damping: 10.0,
+        max_force: f64::INFINITY,
+    };
+    let e = sim
+        .set_position_servo(0, Some(servo))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("MuJoCo's Euler on rapier") && e.contains("position servo"),
+        "{e}"
+    );
+    let text = r#"<robot name="idle"><link name="base"/><link name="empty"/>
+<link name="ball"><inertial><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+<joint name="spin" type="revolute"><parent link="base"/><child link="empty"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+<joint name="lift" type="prismatic"><parent link="base"/><child link="ball"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>"#;
+    let idle =
+        RobotDescription::from_str_with_base(text, "idle.urdf", std::path::Path::new(".")).unwrap();
+    let e = match Simulation::new(idle, params) {
+        Ok(_) => panic!("not refused"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("MuJoCo's Euler on rapier") && e.contains("joint name=\"spin\""),
+        "{e}"
+    );
+}
+
 /// Every URDF under `assets/urdf/`, sorted.
 fn bundled_urdfs() -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(asset(""))

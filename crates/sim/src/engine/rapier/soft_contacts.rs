@@ -153,8 +153,9 @@ impl SoftContactState {
         matches!(model, crate::ContactModel::MuJoCo(_))
     }
 
-    /// Refuses a position servo: the free acceleration MuJoCo's problem starts from is the
-    /// chain engine's, under the joints' torques, and knows no servo.
+    /// Refuses a position servo: the free acceleration MuJoCo's problem (soft contacts) and
+    /// MuJoCo's Euler step start from is the chain engine's, under the joints' torques, and knows
+    /// no servo.
     pub(super) fn check_servo(&self) -> Result<(), SimError> {
         match (&self.model, &self.chain) {
             (Some(_), _) => Err(SimError::SoftContacts {
@@ -206,8 +207,9 @@ impl RapierBackend {
     /// that MuJoCo's filter lets touch (and not on one link, nor on two links joined by a joint),
     /// in the collider set's order, with their bodies' inverse weights at `q = 0`: MuJoCo's
     /// `body_invweight0`, the mean over the three directions of `J M^-1 J^T` at the centre of
-    /// mass, or the inverse mass of a link on slides only. Refuses a robot the chain engine
-    /// cannot build, since the free acceleration comes from it.
+    /// mass, or the inverse mass of a link on slides only. On MuJoCo's Euler the chain engine's
+    /// model is set up with rigid contacts too. Refuses a robot the chain engine cannot build,
+    /// since the free acceleration comes from it.
     pub(super) fn set_up_soft_contacts(&mut self) -> Result<(), SimError> {
         let model = match self.surroundings.contacts {
             crate::ContactModel::MuJoCo(model) => Some(model),
