@@ -806,13 +806,7 @@ fn rapier_on_mujocos_euler_refuses_what_it_cannot_step() {
         e.contains("MuJoCo's Euler on rapier") && e.contains("position servo"),
         "{e}"
     );
-    let text = r#"<robot name="idle"><link name="base"/><link name="empty"/>
-<link name="ball"><inertial><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
-<joint name="spin" type="revolute"><parent link="base"/><child link="empty"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-<joint name="lift" type="prismatic"><parent link="base"/><child link="ball"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-</robot>"#;
-    let idle =
-        RobotDescription::from_str_with_base(text, "idle.urdf", std::path::Path::new(".")).unwrap();
+    let idle = RobotDescription::from_file(data("idle.urdf")).expect("loads");
     let e = match Simulation::new(idle, params) {
         Ok(_) => panic!("not refused"),
         Err(e) => e.to_string(),

@@ -255,13 +255,11 @@ fn what_soft_contacts_cannot_take_is_refused_by_name() {
     );
     // The free acceleration comes from the chain engine's model, which refuses a joint that
     // moves no mass: so do soft contacts, rather than push without it.
-    let text = r#"<robot name="idle" xmlns:sacsim="urn:sacsim"><link name="base"/><link name="empty"/>
-<link name="ball"><inertial><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
-<collision><geometry><sphere radius="0.05"/></geometry></collision><sacsim:friction value="0"/></link>
-<joint name="spin" type="revolute"><parent link="base"/><child link="empty"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-<joint name="lift" type="prismatic"><parent link="base"/><child link="ball"/><origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><dynamics damping="5"/></joint>
-</robot>"#;
-    let idle = RobotDescription::from_str_with_base(text, "idle.urdf", Path::new(".")).unwrap();
+
+    let idle = RobotDescription::from_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/idle.urdf"),
+    )
+    .unwrap();
     let e = refused(idle, soft_ground());
     assert!(
         e.contains("soft contacts") && e.contains("joint name=\"spin\""),
