@@ -135,8 +135,9 @@ fn observations_and_rewards_are_laid_out_as_pusher_v5s() {
 
 /// The built-in cases replay with every quantity the task computes from the state matching the
 /// reference: the goal never moves, an untouched object stays where it started, the control
-/// cost is the reference's on every step; every return stays within 0.5% of MuJoCo's, the
-/// pushing cases' too, and most pushes move the object as MuJoCo moved it.
+/// cost is the reference's on every step; every return stays within 0.1% of MuJoCo's and every
+/// mean tip error under 1 mm, the pushing cases' too, and every push moves the object as
+/// MuJoCo moved it.
 #[test]
 fn the_recorded_cases_replay_against_mujoco() {
     let file = cases();
@@ -177,14 +178,13 @@ fn the_recorded_cases_replay_against_mujoco() {
             f.mean_tip_error, f.object_error, f.object_moved
         );
         assert!(e < 0.001, "case {i}: return error {e}");
-        // On MuJoCo's Euler rapier gives the contact-free cases back (0.07 mm at worst).
-        if !pushes {
-            assert!(
-                f.mean_tip_error < 1e-3,
-                "case {i}: mean tip error {} m",
-                f.mean_tip_error
-            );
-        }
+        // On MuJoCo's Euler rapier gives the contact-free cases back (0.07 mm at worst), and
+        // with MuJoCo's capsule-cylinder contacts the pushing cases too (0.47 mm at worst).
+        assert!(
+            f.mean_tip_error < 1e-3,
+            "case {i}: mean tip error {} m",
+            f.mean_tip_error
+        );
         if pushes {
             assert!(
                 f.object_moved > 0.02,
@@ -193,21 +193,19 @@ fn the_recorded_cases_replay_against_mujoco() {
             );
             let ratio =
                 f.object_error / f.object_moved.max(sacsim_envs::golden::PUSHER_OBJECT_FLOOR);
+            // MuJoCo's soft contacts on MuJoCo's Euler, with MuJoCo's capsule-cylinder
+            // contacts, push the object as MuJoCo does: every push ends within 10% of the
+            // distance MuJoCo moved it (2.8% at worst, case 13). parry3d's one contact per
+            // capsule left case 21 at 34% and case 15 at 30%; on rapier's rigid contacts
+            // every push overshoots (8.6 times the distance at worst).
             assert!(
-                ratio < 0.5,
+                ratio < 0.1,
                 "case {i}: object error {ratio} of the distance moved"
             );
             ratios.push(ratio);
         }
     }
-    // MuJoCo's soft contacts on MuJoCo's Euler push the object as MuJoCo does: 11 of the 12
-    // pushes end within 30% of the distance MuJoCo moved it, ten within 3%; case 21 at 34%
-    // (10 with rapier's own integrator and hard limits, 9 with one contact for a capsule on
-    // the table, where MuJoCo has one per end cap). On rapier's rigid contacts every push
-    // overshoots (8.6 times the distance at worst).
     assert_eq!(ratios.len(), 12);
-    let close = ratios.iter().filter(|r| **r <= 0.3).count();
-    assert!(close >= 11, "{close} of 12 pushes within 30%: {ratios:?}");
 }
 
 /// The chain engine on MuJoCo's Euler, one step per 0.01 s as the recording's, gives back the
@@ -442,9 +440,10 @@ fn the_scene_draws_the_contacts_while_the_arm_touches_the_object() {
 
 /// The Pusher's `touching` is the recording's `contact` flag: an arm shape and the object within
 /// MuJoCo's pair margin (4 mm, the sum of both geoms' 2 mm) at the start of the step's last
-/// physics step. No clear case ever touches, and on the pushing cases the flags differ on 2
-/// of the 771 touching steps (30 on rapier's own integrator, whose arm was 21 mm from MuJoCo's
-/// there; 70 counted within one geom's 2 mm from rapier's narrow phase).
+/// physics step. No clear case ever touches, and on the pushing cases the flags agree on all
+/// of the 771 touching steps (2 differed with parry3d's capsule-cylinder contacts, 30 on
+/// rapier's own integrator, whose arm was 21 mm from MuJoCo's there; 70 counted within one
+/// geom's 2 mm from rapier's narrow phase).
 #[test]
 fn the_touching_flag_is_the_recordings_contact() {
     let file = cases();
@@ -461,7 +460,7 @@ fn the_touching_flag_is_the_recordings_contact() {
     assert_eq!(recorded, 771);
     eprintln!("{agreeing} agreeing, {disagreeing} disagreeing of {recorded} touching steps");
     assert!(
-        agreeing * 100 >= 99 * recorded && disagreeing * 100 <= recorded,
+        agreeing + 1 >= recorded && disagreeing <= 1,
         "{agreeing} agreeing, {disagreeing} disagreeing of {recorded} touching steps"
     );
 }

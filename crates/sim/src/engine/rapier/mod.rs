@@ -6,6 +6,7 @@
 //! sacsim ([`soft_contacts`]). On MuJoCo's Euler ([`crate::Integrator::Euler`]) the limits are
 //! MuJoCo's soft rows and rapier's implicit Coriolis term is undone ([`coriolis`]).
 
+mod capsule_cylinder;
 mod contacts;
 mod coriolis;
 mod soft_contacts;

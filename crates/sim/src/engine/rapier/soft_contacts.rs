@@ -14,6 +14,7 @@ use rapier3d::parry::query;
 use rapier3d::prelude::*;
 
 use super::RapierBackend;
+use super::capsule_cylinder::capsule_cylinder;
 use crate::{BodyRef, Contact, JointKind, RobotDescription, SimError, SoftContacts};
 
 /// parry3d's contact of two shapes within `prediction`, with a half space always put first:
@@ -41,7 +42,8 @@ fn contact(
 
 /// The contacts of two shapes within `prediction`: MuJoCo's two for a capsule and a plane (one
 /// per end cap within it, as its plane-capsule collider gives them, where parry3d gives the
-/// deeper only), parry3d's one ([`contact`]) for any other pair.
+/// deeper only), MuJoCo's one or two for a capsule and a cylinder ([`capsule_cylinder`]),
+/// parry3d's one ([`contact`]) for any other pair.
 fn contacts(
     pose1: &Pose,
     g1: &dyn rapier3d::parry::shape::Shape,
@@ -49,18 +51,19 @@ fn contacts(
     g2: &dyn rapier3d::parry::shape::Shape,
     prediction: Real,
 ) -> [Option<query::Contact>; 2] {
-    match (
-        g1.as_halfspace(),
-        g2.as_capsule(),
-        g1.as_capsule(),
-        g2.as_halfspace(),
-    ) {
-        (Some(h), Some(c), _, _) => plane_capsule(pose1, h, pose2, c, prediction),
-        (_, _, Some(c), Some(h)) => {
-            plane_capsule(pose2, h, pose1, c, prediction).map(|c| c.map(|c| c.flipped()))
-        }
-        _ => [contact(pose1, g1, pose2, g2, prediction), None],
+    if let (Some(h), Some(c)) = (g1.as_halfspace(), g2.as_capsule()) {
+        return plane_capsule(pose1, h, pose2, c, prediction);
     }
+    if let (Some(c), Some(h)) = (g1.as_capsule(), g2.as_halfspace()) {
+        return plane_capsule(pose2, h, pose1, c, prediction).map(|c| c.map(|c| c.flipped()));
+    }
+    if let (Some(c), Some(y)) = (g1.as_capsule(), g2.as_cylinder()) {
+        return capsule_cylinder(pose1, c, pose2, y, prediction);
+    }
+    if let (Some(y), Some(c)) = (g1.as_cylinder(), g2.as_capsule()) {
+        return capsule_cylinder(pose2, c, pose1, y, prediction).map(|c| c.map(|c| c.flipped()));
+    }
+    [contact(pose1, g1, pose2, g2, prediction), None]
 }
 
 /// MuJoCo's `mjc_PlaneCapsule`: each end cap's sphere against the plane, a contact where its
