@@ -2,6 +2,10 @@
 at 400 seeded poses, for sacsim's capsule-cylinder test.
 
     python docs/bench/capsule_cylinder_mujoco.py > crates/sim/tests/data/capsule_cylinder_mujoco.json
+    python docs/bench/capsule_cylinder_mujoco.py 7 > crates/sim/tests/data/capsule_cylinder_mujoco_held_out.json
+
+The first set (seed 20261224) is the one sacsim's rules were read from (MuJoCo's cap polygon);
+the second (seed 7) was recorded after, to judge them on poses they were not read from.
 
 The cylinder stands at the origin (radius 0.05, half height 0.05, axis z). Each case places a
 capsule of radius 0.02 and half length 0.05 or 0.1 (its axis its local z); the first 250 at
@@ -22,7 +26,8 @@ XML = """<mujoco><option gravity="0 0 0"/><worldbody>
 
 
 def main():
-    rng = np.random.default_rng(20261224)
+    seed = int(sys.argv[1]) if len(sys.argv) > 1 else 20261224
+    rng = np.random.default_rng(seed)
     models = {h: mujoco.MjModel.from_xml_string(XML.format(half=h)) for h in (0.05, 0.1)}
     cases = []
     for i in range(400):
@@ -60,7 +65,7 @@ def main():
              "quat_wxyz": [float(v) for v in quat], "contacts": contacts}
         )
     json.dump(
-        {"source": f"mujoco {mujoco.__version__}, docs/bench/capsule_cylinder_mujoco.py",
+        {"source": f"mujoco {mujoco.__version__}, docs/bench/capsule_cylinder_mujoco.py {seed}",
          "capsule_radius": 0.02, "cylinder_radius": 0.05, "cylinder_half_height": 0.05,
          "cases": cases},
         sys.stdout,

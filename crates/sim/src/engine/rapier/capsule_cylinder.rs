@@ -260,15 +260,21 @@ fn shortest_way_out(a: V, b: V, cyl: Cyl) -> Way {
         let dn = d / d.norm();
         let (u, w) = frame(&dn);
         let on = |phi: f64| u * phi.cos() + w * phi.sin();
-        let samples = 64;
+        // `f` along the circle has a dip by each cap and one by the side: every sampled local
+        // minimum is refined, so a dip narrower than the samples' spacing is not lost to a
+        // wider one.
+        let samples = 128;
         let step = std::f64::consts::TAU / samples as f64;
-        let k = (0..samples)
-            .min_by(|i, j| f(&on(*i as f64 * step)).total_cmp(&f(&on(*j as f64 * step))))
-            .unwrap_or(0);
-        let phi = golden((k as f64 - 1.0) * step, (k as f64 + 1.0) * step, |phi| {
-            f(&on(phi))
-        });
-        candidates.push(on(phi));
+        let g: Vec<f64> = (0..samples).map(|k| f(&on(k as f64 * step))).collect();
+        for k in 0..samples {
+            let (before, after) = (g[(k + samples - 1) % samples], g[(k + 1) % samples]);
+            if g[k] <= before && g[k] <= after {
+                let phi = golden((k as f64 - 1.0) * step, (k as f64 + 1.0) * step, |phi| {
+                    f(&on(phi))
+                });
+                candidates.push(on(phi));
+            }
+        }
         let flat = dn.cross(&V::y());
         if flat.norm() > 1e-12 {
             let flat = flat.normalize();
@@ -382,15 +388,26 @@ mod tests {
     }
 
     /// MuJoCo 4.1.0's contacts at 400 poses of a Pusher wrist capsule about its object
-    /// (`tests/data/capsule_cylinder_mujoco.json`, from `docs/bench/capsule_cylinder_mujoco.py`).
+    /// (`tests/data/capsule_cylinder_mujoco.json`, from `docs/bench/capsule_cylinder_mujoco.py`;
+    /// MuJoCo's cap polygon was read from these), and at 400 more recorded after, with another
+    /// seed (`capsule_cylinder_mujoco_held_out.json`).
     #[test]
     fn the_contacts_are_mujocos() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/capsule_cylinder_mujoco.json"
-        );
+        for file in [
+            "capsule_cylinder_mujoco.json",
+            "capsule_cylinder_mujoco_held_out.json",
+        ] {
+            matches_mujocos(&format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR")));
+        }
+    }
+
+    /// Every pose of recording `path` has MuJoCo's number of contacts, and every contact is
+    /// MuJoCo's within its EPA's own tolerance (measured: 0.14 mm, 0.0052 rad and 1.7 mm
+    /// across the normal on the first set).
+    fn matches_mujocos(path: &str) {
         let text = std::fs::read_to_string(path).expect(path);
         let data: serde_json::Value = serde_json::from_str(&text).expect(path);
+        let path = path.rsplit('/').next().unwrap_or(path);
         let num = |v: &serde_json::Value| v.as_f64().expect("a number");
         let vec3 = |v: &serde_json::Value| V::new(num(&v[0]), num(&v[1]), num(&v[2]));
         let cylinder = Cylinder::new(
@@ -447,19 +464,17 @@ mod tests {
             }
         }
         eprintln!(
-            "{counted} contacts: worst depth {:.4} mm, normal {:.5} rad, place {:.4} mm; \
+            "{path}: {counted} contacts: worst depth {:.4} mm, normal {:.5} rad, place {:.4} mm; \
              counts differ on {wrong_count:?}",
             worst_depth * 1e3,
             worst_angle,
             worst_place * 1e3
         );
-        // Every pose has MuJoCo's number of contacts, and every contact is MuJoCo's within its
-        // EPA's own tolerance (measured: 0.14 mm, 0.0052 rad, 1.7 mm across the normal).
-        assert!(wrong_count.is_empty(), "{wrong_count:?}");
-        assert!(counted > 300, "{counted}");
-        assert!(worst_depth < 0.2e-3, "depth {worst_depth}");
-        assert!(worst_angle < 0.01, "normal {worst_angle}");
-        assert!(worst_place < 2.5e-3, "place {worst_place}");
+        assert!(wrong_count.is_empty(), "{path}: {wrong_count:?}");
+        assert!(counted > 300, "{path}: {counted}");
+        assert!(worst_depth < 0.2e-3, "{path}: depth {worst_depth}");
+        assert!(worst_angle < 0.01, "{path}: normal {worst_angle}");
+        assert!(worst_place < 2.5e-3, "{path}: place {worst_place}");
     }
 
     #[test]
