@@ -195,7 +195,7 @@ fn the_recorded_cases_replay_against_mujoco() {
                 f.object_error / f.object_moved.max(sacsim_envs::golden::PUSHER_OBJECT_FLOOR);
             // MuJoCo's soft contacts on MuJoCo's Euler, with MuJoCo's capsule-cylinder
             // contacts, push the object as MuJoCo does: every push ends within 10% of the
-            // distance MuJoCo moved it (2.8% at worst, case 13). parry3d's one contact per
+            // distance MuJoCo moved it (3.4% at worst, case 21). parry3d's one contact per
             // capsule left case 21 at 34% and case 15 at 30%; on rapier's rigid contacts
             // every push overshoots (8.6 times the distance at worst).
             assert!(

@@ -1,7 +1,8 @@
 //! MuJoCo's contacts of a capsule and a cylinder, computed in f64 from the two shapes' exact
 //! geometry: the penetration along the one direction that separates them soonest (what MuJoCo's
-//! EPA converges to, to its tolerance), and MuJoCo's two points, one per end of the capsule's
-//! axis clipped to the cap, where the capsule lies within its edge tolerance of a cap's plane.
+//! EPA converges to, to its tolerance), and MuJoCo's two points where the capsule lies along a
+//! cap within MuJoCo's edge tolerance: the capsule's side facing the cylinder clipped to the
+//! polygon MuJoCo takes for the cap, each end as deep as it is.
 //!
 //! parry3d's EPA (f32 or f64) stops short on these curved shapes: a capsule deep under the
 //! Pusher's object got a cap normal tilted by up to 3 degrees where MuJoCo's is the cap's own,
@@ -65,12 +66,12 @@ impl Cyl {
     /// The centre of the cylinder's face, edge or point that reaches farthest along unit `n`.
     fn support_centre(&self, n: &V) -> V {
         let rho = (n.x * n.x + n.z * n.z).sqrt();
-        let y = if n.y.abs() < 1e-12 {
+        let y = if n.y.abs() < ROUNDING {
             0.0
         } else {
             self.h * n.y.signum()
         };
-        if rho < 1e-12 {
+        if rho < ROUNDING {
             V::new(0.0, y, 0.0)
         } else {
             V::new(self.r * n.x / rho, y, self.r * n.z / rho)
@@ -124,12 +125,7 @@ fn local_contacts(a: V, b: V, radius: f64, cyl: Cyl, margin: f64) -> [Option<Loc
     let d = b - a;
     let at = |t: f64| a + d * t;
     // Nothing to find where the axis is farther from the cylinder's centre than its corners.
-    let t = if d.norm_squared() > 0.0 {
-        (-a.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    if at(t).norm() > cyl.h.hypot(cyl.r) + radius + margin.max(0.0) {
+    if at(nearest_on(a, d, V::zeros())).norm() > cyl.h.hypot(cyl.r) + radius + margin.max(0.0) {
         return [None, None];
     }
     // `n`: the direction that takes the capsule away from the cylinder soonest; `p`: the point
@@ -144,24 +140,13 @@ fn local_contacts(a: V, b: V, radius: f64, cyl: Cyl, margin: f64) -> [Option<Loc
             } else if n.y.abs() < ROUNDING {
                 // Across the side: the point whose move along `n` lands on the side's line,
                 // the one nearest the axis seen along it.
-                let e = nalgebra::Vector2::new(d.x, d.z);
-                let t = if e.norm_squared() > 0.0 {
-                    (-(nalgebra::Vector2::new(a.x, a.z)).dot(&e) / e.norm_squared()).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                at(t)
+                let flat = |v: V| V::new(v.x, 0.0, v.z);
+                at(nearest_on(flat(a), flat(d), V::zeros()))
             } else {
                 // On the rim, or on a cap (where any point of the axis over it would do): the
                 // point whose move along `n` lands on the cylinder's farthest point or face
                 // centre.
-                let c = cyl.support_centre(&n) - n * push;
-                let t = if d.norm_squared() > 0.0 {
-                    ((c - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                at(t)
+                at(nearest_on(a, d, cyl.support_centre(&n) - n * push))
             };
             (n, p, -(push + radius), n.y.abs() >= ROUNDING)
         }
@@ -171,8 +156,8 @@ fn local_contacts(a: V, b: V, radius: f64, cyl: Cyl, margin: f64) -> [Option<Loc
     }
     // MuJoCo's two points: where the cylinder meets the capsule on a cap or its rim and the
     // capsule's axis is parallel to that cap (within MuJoCo's edge tolerance), the capsule's
-    // side facing the cylinder clipped to the cap's disk, each point as deep as it is along the
-    // cap's normal.
+    // side facing the cylinder clipped to the cap's polygon, each point as deep as it is along
+    // the cap's normal.
     let cap = V::y() * n.y.signum();
     if on_cap && d.norm() > 0.0 && (d.dot(&cap) / d.norm()).abs() < EDGE_TOL {
         let flat = |v: V| nalgebra::Vector2::new(v.x, v.z);
@@ -203,6 +188,15 @@ fn local_contacts(a: V, b: V, radius: f64, cyl: Cyl, margin: f64) -> [Option<Loc
         }),
         None,
     ]
+}
+
+/// The parameter in `[0, 1]` of the point of segment `a`-`a + d` nearest to `c`.
+fn nearest_on(a: V, d: V, c: V) -> f64 {
+    if d.norm_squared() > 0.0 {
+        ((c - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
 }
 
 /// How a segment leaves a cylinder soonest.
@@ -237,21 +231,14 @@ fn shortest_way_out(a: V, b: V, cyl: Cyl) -> Way {
     // horizontal directions (the side), or on the directions normal to the segment.
     let f = |n: &V| cyl.support(n) - n.dot(&a).min(n.dot(&b));
     let mut candidates = vec![V::y(), -V::y()];
-    let (pa, pb) = (
-        nalgebra::Vector2::new(a.x, a.z),
-        nalgebra::Vector2::new(b.x, b.z),
-    );
-    let e = pb - pa;
-    let s = if e.norm_squared() > 0.0 {
-        (-pa.dot(&e) / e.norm_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let q = pa + e * s;
+    // The side: the plan view's point nearest the cylinder's axis gives it.
+    let flat = |v: V| V::new(v.x, 0.0, v.z);
+    let e = flat(d);
+    let q = flat(at(nearest_on(flat(a), e, V::zeros())));
     if q.norm() > 1e-12 {
-        candidates.push(V::new(q.x, 0.0, q.y) / q.norm());
+        candidates.push(q / q.norm());
     } else if e.norm() > 0.0 {
-        let side = V::new(-e.y, 0.0, e.x) / e.norm();
+        let side = V::new(-e.z, 0.0, e.x) / e.norm();
         candidates.extend([side, -side]);
     } else {
         candidates.push(V::x());
