@@ -460,3 +460,17 @@ fn a_pusher_run_recorded_before_soft_contacts_reads_as_other_physics() {
         assert_eq!(entry.as_str(), Some("\"mujoco\""), "{entry}");
     });
 }
+
+/// A Pusher run on MuJoCo's soft contacts records that the rapier backend takes a wrist capsule
+/// and the object's cylinder as MuJoCo 4.1.0 does; a run recorded before (parry3d's contact for
+/// that pair, one point) has no such entry and reads as recorded on other physics.
+#[test]
+fn a_pusher_run_recorded_before_mujocos_capsule_cylinder_contacts_reads_as_other_physics() {
+    a_pusher_run_without(sacsim_envs::SOFT_CAPSULE_CYLINDER_KEY, |entry| {
+        assert_eq!(
+            entry.as_str(),
+            Some(format!("\"{}\"", sacsim_envs::SOFT_CAPSULE_CYLINDER).as_str()),
+            "{entry}"
+        );
+    });
+}

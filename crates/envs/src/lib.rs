@@ -49,7 +49,10 @@ pub use reach::{
     embedded_env_files, load_spec_file, load_spec_text, parse_spec,
 };
 pub use reacher::*;
-pub use record::{EnvRecord, RAPIER_INERTIA_KEY, RecordedFile, SourceFile, fnv1a64};
+pub use record::{
+    EnvRecord, RAPIER_INERTIA_KEY, RecordedFile, SOFT_CAPSULE_CYLINDER, SOFT_CAPSULE_CYLINDER_KEY,
+    SourceFile, fnv1a64,
+};
 pub use registry::{
     EnvConfig, EnvConstructor, EnvEntry, EnvParams, EnvSpec, ParamReader, Registration, lookup,
     make, make_vec, register, registered_ids, registrations, spec,

@@ -837,6 +837,12 @@ pub(crate) fn registration() -> crate::Registration {
         );
         let mut physics = bound.clone();
         crate::record::add_engine_physics(&mut physics, model()?, options.engine);
+        if options.engine == EngineKind::Rapier && options.contacts == PusherContacts::MuJoCo {
+            physics.insert(
+                crate::record::SOFT_CAPSULE_CYLINDER_KEY.into(),
+                toml::Value::String(crate::record::SOFT_CAPSULE_CYLINDER.into()),
+            );
+        }
         Ok(crate::EnvSpec {
             id: "pusher".into(),
             aliases: vec!["Pusher-v5".into()],

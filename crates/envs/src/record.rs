@@ -50,6 +50,15 @@ pub use sacsim_sim::fnv1a64;
 /// such key, so the Pusher's earlier runs read as recorded on other physics, which they were.
 pub const RAPIER_INERTIA_KEY: &str = "rapier_inertia_set_by_sacsim";
 
+/// The key of an env's physics that names how the rapier backend's soft contacts take a capsule
+/// and a cylinder ([`SOFT_CAPSULE_CYLINDER`]). Set by the Pusher on MuJoCo's soft contacts: a
+/// run recorded before the backend computed this pair itself (parry3d's contact, one point) has
+/// no such key, so it reads as recorded on other physics, which it was.
+pub const SOFT_CAPSULE_CYLINDER_KEY: &str = "soft_contacts_capsule_cylinder";
+
+/// The value of [`SOFT_CAPSULE_CYLINDER_KEY`]: MuJoCo 4.1.0's contacts of the pair.
+pub const SOFT_CAPSULE_CYLINDER: &str = "mujoco-4.1.0";
+
 /// Adds to `physics` what the engine `engine` does with `robot` beyond its file and parameters.
 pub(crate) fn add_engine_physics(
     physics: &mut crate::EnvParams,
